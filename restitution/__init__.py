@@ -1,0 +1,1 @@
+"""The application layer: tracks -> kinematics -> fits -> e_n -> statistics, and the CLI."""

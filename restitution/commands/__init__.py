@@ -1,0 +1,1 @@
+"""One module per `wetimpact` sub-command, loaded lazily by :mod:`restitution.cli`."""

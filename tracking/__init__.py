@@ -1,0 +1,1 @@
+"""Recordings in, per-frame geometry out (pixels and seconds only; no physics)."""
