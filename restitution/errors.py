@@ -1,0 +1,11 @@
+"""Errors raised by :mod:`restitution`; the CLI turns each into a one-line message."""
+
+from __future__ import annotations
+
+
+class RestitutionError(Exception):
+    """Base class of every error :mod:`restitution` raises on purpose."""
+
+
+class FitError(RestitutionError, ValueError):
+    """The kinematics of a drop do not allow a fit (too few free-flight frames, no impact, ...)."""
