@@ -1,0 +1,27 @@
+"""``wetimpact report DIR``: one self-contained HTML page of a results folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+@click.command()
+@click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Where to write the page (default DIR/report.html).")
+@click.option("--title", default=None, help="Page title (default names DIR).")
+def report(run_dir: Path, output: Path | None, title: str | None) -> None:
+    """Write DIR/report.html: tables, figures, per-drop thumbnails, settings, versions.
+
+    DIR is a results folder of `wetimpact process` / `stats` / `compare`. Every figure is
+    embedded, so the page can be opened, mailed or archived on its own.
+    """
+    from restitution.report import ReportError, write_report
+
+    try:
+        path = write_report(run_dir, output, title=title)
+    except (ReportError, OSError) as exc:
+        raise click.ClickException(str(exc)) from exc
+    click.echo(f"report: {path}")
