@@ -1,0 +1,25 @@
+"""Recordings in: lazy frame sources for every lab format, and their metadata.
+
+>>> from tracking.io import open_recording
+>>> rec = open_recording("drop_01.avi")            # doctest: +SKIP
+>>> rec.fps, rec.fps_source, rec.frames[0].shape   # doctest: +SKIP
+
+See docs/recordings.md for the formats, the metadata order and the numbers measured.
+"""
+
+from tracking.errors import RecordingError
+from tracking.io.base import ArraySource, FrameSource
+from tracking.io.metadata import MetaValue
+from tracking.io.open import find_recordings, open_frames, open_recording
+from tracking.io.recording import Recording
+
+__all__ = [
+    "ArraySource",
+    "FrameSource",
+    "MetaValue",
+    "Recording",
+    "RecordingError",
+    "find_recordings",
+    "open_frames",
+    "open_recording",
+]

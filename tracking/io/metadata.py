@@ -1,0 +1,233 @@
+"""Metadata of a recording: where every value comes from, and the order that decides.
+
+Order of precedence (first wins)::
+
+    cli         arguments of open_recording / CLI flags (fps, mm_per_px, overrides)
+    sidecar     <stem>.json beside the recording (for an image folder: <folder>.json beside it)
+    experiment  experiment.json in the recording's folder (defaults for all its recordings)
+    header      the camera file itself (.cihx record rate, CINE setup, TIFF metadata)
+    timestamps  per-frame capture times (CINE), used instead of a header rate that disagrees
+
+A video container's playback rate (``container_fps``) is never used: when no other source
+gives the fps, :func:`resolve_metadata` raises a :class:`RecordingError` that says how to
+give it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tracking.errors import RecordingError
+
+EXPERIMENT_FILE = "experiment.json"
+
+#: Known keys: name -> (smallest allowed value, whether the smallest is excluded).
+#: ``None`` marks a free text field.
+NUMERIC_KEYS: dict[str, tuple[float, bool]] = {
+    "fps": (0.0, True),
+    "mm_per_px": (0.0, True),
+    "granule_diameter_mm": (0.0, True),
+    "granule_density_kg_m3": (0.0, True),
+    "layer_thickness_mm": (0.0, False),
+    "viscosity_mPas": (0.0, False),
+    "surface_tension_mN_m": (0.0, False),
+    "liquid_density_kg_m3": (0.0, False),
+    "exposure_s": (0.0, True),
+    "wall_row_px": (-math.inf, False),
+}
+TEXT_KEYS = frozenset({"condition"})
+#: Keys that describe the recording or hint the tracker; every other key is a condition field.
+NON_CONDITION_KEYS = frozenset({"fps", "mm_per_px", "exposure_s", "wall_row_px"})
+#: Header keys that are information about the file, not metadata values.
+_HEADER_ONLY_KEYS = frozenset({"fps_source", "container_fps"})
+
+SOURCES = ("cli", "sidecar", "experiment", "header", "timestamps")
+
+
+@dataclass(frozen=True)
+class MetaValue:
+    """One metadata value and where it came from.
+
+    Attributes
+    ----------
+    value : Any
+        The value, in the unit its key names (``fps`` in Hz, ``mm_per_px`` in mm/px, ...).
+    source : str
+        One of "cli", "sidecar", "experiment", "header", "timestamps".
+    origin : str
+        The file (or "arguments") it was read from, for messages and reports.
+    """
+
+    value: Any
+    source: str
+    origin: str = ""
+
+
+def validate_value(key: str, value: Any, origin: str | Path) -> Any:
+    """Check one metadata value and return it normalised (numbers as float).
+
+    Parameters
+    ----------
+    key : str
+        Metadata key (see the module docstring of :mod:`tracking.io.metadata`).
+    value : Any
+        The raw value (from JSON, a header or the CLI).
+    origin : str or Path
+        Where it came from; named in the error.
+
+    Returns
+    -------
+    Any
+        ``float`` for numeric keys, ``str`` for text keys, the value unchanged otherwise.
+
+    Raises
+    ------
+    RecordingError
+        A numeric key holds a non-number, NaN/inf or a value out of range.
+    """
+    if key in NUMERIC_KEYS:
+        low, strict = NUMERIC_KEYS[key]
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise RecordingError(origin, f"{key} must be a number, got {value!r}")
+        number = float(value)
+        if not math.isfinite(number):
+            raise RecordingError(origin, f"{key} must be a finite number, got {value!r}")
+        if number < low or (strict and number == low):
+            relation = ">" if strict else ">="
+            raise RecordingError(origin, f"{key} must be {relation} {low:g}, got {value!r}")
+        return number
+    if key in TEXT_KEYS:
+        if not isinstance(value, (str, int, float)) or isinstance(value, bool):
+            raise RecordingError(origin, f"{key} must be a text label, got {value!r}")
+        return str(value)
+    return value
+
+
+def read_json_metadata(path: Path) -> dict[str, Any]:
+    """Read and validate a sidecar or experiment.json file.
+
+    Parameters
+    ----------
+    path : Path
+        A JSON file holding one object of metadata keys.
+
+    Returns
+    -------
+    dict
+        Validated key -> value.
+
+    Raises
+    ------
+    RecordingError
+        Unreadable file, invalid JSON, not an object, or an invalid value.
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RecordingError(path, f"cannot read metadata file: {exc}") from exc
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise RecordingError(
+            path, f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}"
+        ) from exc
+    if not isinstance(data, dict):
+        raise RecordingError(path, f"must hold a JSON object of metadata keys, got {type(data).__name__}")
+    return {key: validate_value(key, value, path) for key, value in data.items()}
+
+
+def sidecar_path(recording: Path) -> Path:
+    """The sidecar of a recording: ``<stem>.json`` beside a file, ``<folder>.json`` beside a folder."""
+    if recording.is_dir():
+        return recording.with_name(recording.name + ".json")
+    return recording.with_suffix(".json")
+
+
+def resolve_metadata(
+    recording: Path | None,
+    header: Mapping[str, Any],
+    cli: Mapping[str, Any] | None = None,
+) -> dict[str, MetaValue]:
+    """Merge every source of metadata for one recording, first source in the order wins.
+
+    Parameters
+    ----------
+    recording : Path or None
+        The recording (file or image folder); None for in-memory frames (no files read).
+    header : Mapping
+        :attr:`FrameSource.header` of the opened recording.
+    cli : Mapping, optional
+        Values given by the caller; None values are ignored.
+
+    Returns
+    -------
+    dict of str to MetaValue
+        Always holds ``fps``.
+
+    Raises
+    ------
+    RecordingError
+        Invalid sidecar or experiment.json, invalid value, or no fps from any trusted source.
+    """
+    layers: list[tuple[str, str, Mapping[str, Any]]] = []
+    given = {k: validate_value(k, v, "arguments") for k, v in (cli or {}).items() if v is not None}
+    layers.append(("cli", "arguments", given))
+    if recording is not None:
+        sidecar = sidecar_path(recording)
+        if sidecar.is_file():
+            layers.append(("sidecar", str(sidecar), read_json_metadata(sidecar)))
+        experiment = recording.parent / EXPERIMENT_FILE
+        if experiment.is_file():
+            layers.append(("experiment", str(experiment), read_json_metadata(experiment)))
+    origin = str(recording) if recording is not None else "<memory>"
+    from_header = {
+        k: validate_value(k, v, origin) for k, v in header.items() if k not in _HEADER_ONLY_KEYS
+    }
+    layers.append(("header", origin, from_header))
+
+    resolved: dict[str, MetaValue] = {}
+    for source, where, values in layers:
+        for key, value in values.items():
+            if key not in resolved:
+                resolved[key] = MetaValue(value, source, where)
+    if "fps" in resolved and resolved["fps"].source == "header":
+        fps_source = header.get("fps_source", "header")
+        resolved["fps"] = MetaValue(resolved["fps"].value, fps_source, origin)
+    if "fps" not in resolved:
+        raise RecordingError(recording or "<memory>", _missing_fps_message(recording, header))
+    return resolved
+
+
+def _missing_fps_message(recording: Path | None, header: Mapping[str, Any]) -> str:
+    container = header.get("container_fps")
+    if container:
+        why = (
+            f"the file states only a playback rate of {container:g} fps, which is not the "
+            "camera's frame rate and is never used"
+        )
+    else:
+        why = "the file states no frame rate"
+    if recording is None:
+        return f"{why}; pass fps=... to Recording.from_array"
+    return (
+        f"{why}. Give the recording fps with `--fps N` (open_recording(..., fps=N)), "
+        f'a sidecar {sidecar_path(recording).name} holding {{"fps": N}}, '
+        f'or {EXPERIMENT_FILE} in {recording.parent} holding {{"fps": N}}'
+    )
+
+
+def condition_fields(metadata: Mapping[str, MetaValue]) -> dict[str, Any]:
+    """Plain condition values (every scalar key except fps, mm_per_px, exposure_s and hints)."""
+    return {
+        key: meta.value
+        for key, meta in metadata.items()
+        if key not in NON_CONDITION_KEYS
+        and meta.source in ("cli", "sidecar", "experiment")
+        and (meta.value is None or isinstance(meta.value, (str, int, float, bool)))
+    }

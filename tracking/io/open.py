@@ -1,0 +1,206 @@
+"""Opening recordings by extension, and finding them in folders.
+
+========================  =========================================================
+extension                 reader
+========================  =========================================================
+.avi .mp4 .mov .mkv       OpenCV/FFmpeg (:mod:`tracking.io._opencv`)
+.tif .tiff                multi-page TIFF (:mod:`tracking.io._tiff`)
+.mraw (.cihx .cih)        Photron MRAW (:mod:`tracking.io._mraw`)
+.cine                     Phantom CINE (:mod:`tracking.io._cine`)
+a folder                  numbered .tif/.tiff/.png images (:mod:`tracking.io._imagedir`)
+========================  =========================================================
+
+Files ending ``.json``, ``.truth.json`` or ``.truth.csv`` are metadata, never recordings.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from tracking.errors import RecordingError
+from tracking.io._cine import CineSource
+from tracking.io._imagedir import ImageFolderSource, numbered_images
+from tracking.io._mraw import HEADER_SUFFIXES, MrawSource
+from tracking.io._opencv import VideoSource
+from tracking.io._tiff import TiffSource, open_tiff
+from tracking.io.base import FrameSource
+from tracking.io.metadata import resolve_metadata
+from tracking.io.recording import Recording
+
+READERS: dict[str, Callable[[Path], FrameSource]] = {
+    ".avi": VideoSource,
+    ".mp4": VideoSource,
+    ".mov": VideoSource,
+    ".mkv": VideoSource,
+    ".tif": TiffSource,
+    ".tiff": TiffSource,
+    ".mraw": MrawSource,
+    ".cine": CineSource,
+}
+RECORDING_SUFFIXES = frozenset(READERS)
+_NOT_RECORDINGS = (".json", ".truth.csv")
+
+
+def open_frames(path: str | Path) -> FrameSource:
+    """Open the frames of a recording without resolving its metadata.
+
+    Parameters
+    ----------
+    path : str or Path
+        A recording file (see the module docstring), a Photron ``.cihx``/``.cih`` header, or
+        a folder of numbered images.
+
+    Returns
+    -------
+    FrameSource
+
+    Raises
+    ------
+    RecordingError
+        Missing path, unsupported extension, or a file its reader rejects.
+    """
+    path = Path(path)
+    if path.is_dir():
+        return ImageFolderSource(path)
+    if not path.is_file():
+        raise RecordingError(path, "no such file or folder")
+    name = path.name.lower()
+    if name.endswith(_NOT_RECORDINGS):
+        raise RecordingError(path, "is a metadata or ground-truth file, not a recording")
+    suffix = path.suffix.lower()
+    if suffix in HEADER_SUFFIXES:
+        return MrawSource(path)
+    reader = READERS.get(suffix)
+    if reader is None:
+        raise RecordingError(
+            path,
+            f"unknown recording extension {path.suffix!r}; expected one of "
+            + " ".join(sorted(RECORDING_SUFFIXES))
+            + " or a folder of numbered images",
+        )
+    return reader(path)
+
+
+def open_recording(
+    path: str | Path,
+    fps: float | None = None,
+    mm_per_px: float | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> Recording:
+    """Open a recording and resolve its metadata.
+
+    Metadata order (first wins): arguments > ``<stem>.json`` sidecar > ``experiment.json``
+    in the folder > the camera header (see :mod:`tracking.io.metadata`).
+
+    Parameters
+    ----------
+    path : str or Path
+        Recording file or folder of numbered images.
+    fps : float, optional
+        Camera frame rate in Hz; overrides every file.
+    mm_per_px : float, optional
+        Image scale in mm per pixel; overrides every file.
+    overrides : Mapping, optional
+        Further metadata keys (``layer_thickness_mm``, ``condition``, ...) that override files.
+
+    Returns
+    -------
+    Recording
+
+    Raises
+    ------
+    RecordingError
+        Unreadable recording or metadata, or no trusted fps (the message says how to give it).
+    """
+    path = Path(path)
+    source = open_frames(path)
+    given = dict(overrides or {})
+    if fps is not None:
+        given["fps"] = fps
+    if mm_per_px is not None:
+        given["mm_per_px"] = mm_per_px
+    try:
+        metadata = resolve_metadata(path, source.header, given)
+    except RecordingError:
+        source.close()
+        raise
+    return Recording(path, source, metadata)
+
+
+def is_recording_file(path: Path) -> bool:
+    """Whether a file's name marks it as a recording (by extension, metadata excluded)."""
+    name = path.name.lower()
+    return path.suffix.lower() in RECORDING_SUFFIXES and not name.endswith(_NOT_RECORDINGS)
+
+
+def is_image_folder(folder: Path) -> bool:
+    """Whether a folder is one recording stored as numbered single images.
+
+    True when it holds no recording files other than its images and at least two numbered
+    images, the first of them a single-page image (multi-page TIFFs are separate stacks).
+    """
+    images = numbered_images(folder)
+    if len(images) < 2:
+        return False
+    others = [
+        p for p in folder.iterdir()
+        if p.is_file() and is_recording_file(p) and p not in set(images)
+    ]
+    if others:
+        return False
+    if images[0].suffix.lower() == ".png":
+        return True
+    with open_tiff(images[0]) as tif:
+        return len(tif.pages) == 1
+
+
+def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
+    """Every recording in the given files and folders (folders searched recursively).
+
+    Parameters
+    ----------
+    paths : iterable of str or Path
+        Recording files, folders of recordings, or image folders. Files that are not
+        recordings (sidecars, headers, notes) are skipped; hidden folders are not searched.
+
+    Returns
+    -------
+    list of Path
+        Unique recordings, in sorted order within each given path.
+
+    Raises
+    ------
+    RecordingError
+        A path does not exist, or no recording was found at all.
+    """
+    given = [Path(p) for p in paths]
+    found: list[Path] = []
+    for path in given:
+        if not path.exists():
+            raise RecordingError(path, "no such file or folder")
+        found.extend(_walk(path))
+    unique = list(dict.fromkeys(found))
+    if not unique:
+        names = ", ".join(str(p) for p in given) or "(no paths given)"
+        raise RecordingError(
+            given[0] if given else Path("."),
+            f"no recordings found in {names}; recordings end in "
+            + " ".join(sorted(RECORDING_SUFFIXES))
+            + " or are folders of numbered images",
+        )
+    return unique
+
+
+def _walk(path: Path) -> list[Path]:
+    if path.is_file():
+        return [path] if is_recording_file(path) else []
+    if is_image_folder(path):
+        return [path]
+    found: list[Path] = []
+    for child in sorted(path.iterdir()):
+        if child.name.startswith(".") or child.name == "__pycache__":
+            continue
+        found.extend(_walk(child))
+    return found

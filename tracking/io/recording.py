@@ -1,0 +1,121 @@
+"""The :class:`Recording`: frames plus the metadata needed to turn frames into seconds."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from tracking.io.base import ArraySource, FrameSource
+from tracking.io.metadata import MetaValue, condition_fields, resolve_metadata
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One opened recording: a lazy :class:`FrameSource` and its resolved metadata.
+
+    Build it with :func:`tracking.io.open_recording` (files) or :meth:`Recording.from_array`.
+
+    Attributes
+    ----------
+    path : Path or None
+        The recording file or image folder; None for in-memory frames.
+    frames : FrameSource
+        The frames, decoded on demand.
+    metadata : Mapping of str to MetaValue
+        Every known value and its source (read-only); always holds ``fps``.
+    """
+
+    path: Path | None
+    frames: FrameSource
+    metadata: Mapping[str, MetaValue] = field(repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
+
+    @classmethod
+    def from_array(
+        cls,
+        frames: np.ndarray | FrameSource,
+        fps: float,
+        mm_per_px: float | None = None,
+        metadata: Mapping[str, Any] | None = None,
+        bit_depth: int | None = None,
+    ) -> Recording:
+        """An in-memory recording (tests, the synthetic camera, the tracker's own use).
+
+        Parameters
+        ----------
+        frames : ndarray, shape (n, rows, cols), or FrameSource
+            The frames; an array is wrapped in an :class:`ArraySource` without copying.
+        fps : float
+            Frame rate in Hz (> 0); its source is recorded as "cli".
+        mm_per_px : float, optional
+            Image scale in mm per pixel (> 0).
+        metadata : Mapping, optional
+            Further metadata keys (condition fields, hints), validated like a sidecar.
+        bit_depth : int, optional
+            Significant bits per pixel of an array (see :class:`ArraySource`).
+
+        Returns
+        -------
+        Recording
+        """
+        source = frames if isinstance(frames, FrameSource) else ArraySource(frames, bit_depth)
+        given = dict(metadata or {})
+        given["fps"] = fps
+        if mm_per_px is not None:
+            given["mm_per_px"] = mm_per_px
+        return cls(None, source, resolve_metadata(None, source.header, given))
+
+    @property
+    def fps(self) -> float:
+        """Camera frame rate in Hz."""
+        return float(self.metadata["fps"].value)
+
+    @property
+    def fps_source(self) -> str:
+        """Where :attr:`fps` came from: "cli", "sidecar", "experiment", "header" or "timestamps"."""
+        return self.metadata["fps"].source
+
+    @property
+    def mm_per_px(self) -> float | None:
+        """Image scale in mm/px, or None (then calibrate from the granule diameter)."""
+        meta = self.metadata.get("mm_per_px")
+        return None if meta is None else float(meta.value)
+
+    @property
+    def conditions(self) -> dict[str, Any]:
+        """Condition fields (layer_thickness_mm, viscosity_mPas, ...) as plain values."""
+        return condition_fields(self.metadata)
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames."""
+        return len(self.frames)
+
+    @property
+    def times_s(self) -> np.ndarray:
+        """Time of every frame in s from frame 0, shape (n,).
+
+        The per-frame timestamps when the file has them and the fps was not given by the
+        user (cli, sidecar or experiment.json); ``frame / fps`` otherwise.
+        """
+        stamps = self.frames.timestamps_s
+        if stamps is not None and self.fps_source in ("header", "timestamps"):
+            return stamps
+        return np.arange(len(self.frames)) / self.fps
+
+    def close(self) -> None:
+        """Release the frame source's files."""
+        self.frames.close()
+
+    def __enter__(self) -> Recording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
