@@ -9,3 +9,11 @@ class RestitutionError(Exception):
 
 class FitError(RestitutionError, ValueError):
     """The kinematics of a drop do not allow a fit (too few free-flight frames, no impact, ...)."""
+
+
+class KinematicsError(RestitutionError, ValueError):
+    """A track cannot be turned into physical kinematics (no scale, no surface line, columns missing)."""
+
+
+class ProcessError(RestitutionError):
+    """A batch run cannot start or finish (bad output folder, unknown scheduler, no recordings)."""

@@ -1,0 +1,65 @@
+"""``wetimpact process PATH... --out DIR``: track and fit every recording, write drops.csv."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+def _positive(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
+    if value is not None and not value > 0:
+        raise click.BadParameter(f"must be positive, got {value}")
+    return value
+
+
+@click.command()
+@click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Output folder DIR (drops.csv, drops.parquet, tracks/, figures/, run.json).")
+@click.option("--fps", type=float, default=None, callback=_positive,
+              help="Camera frame rate in Hz; overrides headers and sidecars.")
+@click.option("--mm-per-px", type=float, default=None, callback=_positive,
+              help="Image scale in mm per pixel; without it the scale comes from the sidecar "
+                   "or is calibrated from the granule diameter.")
+@click.option("--diameter-mm", type=float, default=None, callback=_positive,
+              help="Granule diameter in mm, for the scale calibration (overrides sidecars).")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Recordings processed in parallel (local processes).")
+@click.option("--scheduler", metavar="ADDRESS", default=None,
+              help="Run the same tasks on a dask.distributed scheduler (e.g. tcp://host:8786) "
+                   "instead of local processes; needs the 'dask' extra and a shared file system.")
+@click.option("--no-figures", is_flag=True, help="Skip the per-drop v(x) and overlay PNGs.")
+@click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar.")
+def process(paths: tuple[Path, ...], out_dir: Path, fps: float | None, mm_per_px: float | None,
+            diameter_mm: float | None, jobs: int, scheduler: str | None, no_figures: bool,
+            progress: bool) -> None:
+    """Track every recording in PATH... and fit its impact: e_n, v, v_R per drop.
+
+    PATH is a recording (AVI/MP4/MOV/MKV, TIFF stack, Photron .mraw, Phantom .cine) or a
+    folder searched for them; image folders count as one recording. Each recording becomes
+    one row of DIR/drops.csv (also DIR/drops.parquet when pyarrow is installed), with its
+    track table in DIR/tracks/ and its figures in DIR/figures/drops/. A recording that
+    fails becomes a row with status "error" and the reason; the exit status is then 1.
+    Re-running skips recordings whose files and settings did not change.
+    """
+    from restitution.batch import ProcessSettings, process_recordings
+    from restitution.errors import RestitutionError
+    from tracking.errors import TrackingError
+
+    settings = ProcessSettings(fps=fps, mm_per_px=mm_per_px, granule_diameter_mm=diameter_mm,
+                               figures=not no_figures)
+    try:
+        result = process_recordings(paths, out_dir, settings, jobs=jobs, scheduler=scheduler,
+                                    progress=progress)
+    except (RestitutionError, TrackingError, OSError) as exc:
+        raise click.ClickException(str(exc)) from exc
+    n = len(result.drops)
+    n_ok = n - len(result.failures)
+    n_stuck = int(result.drops.loc[result.drops["status"] == "ok", "stuck"].astype(bool).sum())
+    click.echo(f"{n} recordings: {n_ok} ok ({n_stuck} stuck), {len(result.failures)} failed; "
+               f"{result.n_processed} processed, {result.n_skipped} unchanged and skipped")
+    click.echo(f"drops table: {out_dir / 'drops.csv'}")
+    if result.failures:
+        lines = "\n".join(f"  {video}: {error}" for video, error in result.failures)
+        raise click.ClickException(f"{len(result.failures)} of {n} recordings failed:\n{lines}")

@@ -1,0 +1,108 @@
+"""One code path for running per-recording tasks: local processes or a dask.distributed cluster.
+
+Both back-ends are :class:`concurrent.futures.Executor` objects: a
+:class:`~concurrent.futures.ProcessPoolExecutor` (``--jobs N``), a one-thread pool
+(``--jobs 1``) or the executor view of a :class:`distributed.Client`
+(``--scheduler ADDRESS``). :func:`run_tasks` submits and collects through that single
+interface, so the batch code does not know where its tasks run.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from contextlib import contextmanager
+from typing import Any
+
+from tqdm import tqdm
+
+from restitution.errors import ProcessError
+
+#: seconds to wait for a dask scheduler to answer
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+@contextmanager
+def open_executor(*, jobs: int = 1, scheduler: str | None = None) -> Iterator[Executor]:
+    """Open the executor the tasks run on, and shut it down afterwards.
+
+    Parameters
+    ----------
+    jobs : int
+        Local worker processes (1: a single worker thread in this process). Ignored when
+        ``scheduler`` is given.
+    scheduler : str, optional
+        Address of a running dask.distributed scheduler (``tcp://host:8786``, or an
+        ``inproc://`` address of an in-process LocalCluster).
+
+    Yields
+    ------
+    concurrent.futures.Executor
+
+    Raises
+    ------
+    ProcessError
+        ``jobs`` < 1, dask.distributed not installed, or the scheduler cannot be reached.
+    """
+    if scheduler:
+        try:
+            from distributed import Client
+        except ImportError as exc:
+            raise ProcessError(
+                "--scheduler needs dask.distributed: pip install 'wetimpact[dask]'"
+            ) from exc
+        try:
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ProcessError(f"cannot reach the dask scheduler at {scheduler}: {exc}") from exc
+        try:
+            yield client.get_executor(pure=False)
+        finally:
+            client.close()
+        return
+    if jobs < 1:
+        raise ProcessError(f"--jobs must be at least 1, got {jobs}")
+    pool: Executor
+    if jobs == 1:
+        pool = ThreadPoolExecutor(max_workers=1)
+    else:
+        pool = ProcessPoolExecutor(max_workers=min(jobs, os.cpu_count() or jobs))
+    with pool:
+        yield pool
+
+
+def run_tasks(
+    func: Callable[..., Any],
+    arguments: Sequence[tuple[Any, ...]],
+    *,
+    executor: Executor,
+    progress: bool = False,
+    description: str = "recordings",
+) -> Iterator[tuple[int, Any]]:
+    """Run ``func(*args)`` for every ``args`` in ``arguments`` and yield results as they finish.
+
+    Parameters
+    ----------
+    func : callable
+        A module-level function (it must pickle for process and cluster workers). It should
+        report failures in its return value; an exception it raises is re-raised here.
+    arguments : sequence of tuple
+        Positional arguments of each call.
+    executor : concurrent.futures.Executor
+        From :func:`open_executor`.
+    progress : bool
+        Show a tqdm progress bar on stderr.
+    description : str
+        Label of the progress bar.
+
+    Yields
+    ------
+    (int, object)
+        Index into ``arguments`` and the call's return value, in completion order.
+    """
+    futures = {executor.submit(func, *args): i for i, args in enumerate(arguments)}
+    with tqdm(total=len(futures), desc=description, unit="rec", disable=not progress) as bar:
+        for future in as_completed(futures):
+            bar.update(1)
+            yield futures[future], future.result()

@@ -1,0 +1,472 @@
+"""Approach and rebound fits of one drop, and e_n = |v_R| / v (paper section 4, Eq 10).
+
+The method is that of the paper's Fig 7: the velocity before the impact and after the
+bridge rupture are each approximated on a short free-flight part of the trajectory and
+evaluated at the instant that defines them:
+
+* impact speed ``v``: a gravity-aware parabola ``x(t)`` fitted to the free-fall approach
+  (frames near the surface excluded) and evaluated where it reaches ``x = 0`` (granule's
+  lowest point on the film surface; dry: on the wall);
+* rebound speed ``v_R``: the same model fitted to the free flight right after the bridge
+  rupture and evaluated at the rupture instant (dry: where the rebound parabola leaves
+  ``x = 0``, the loss of contact);
+* a drop whose bridge never ruptures is stuck: ``e_n = 0``, ``stuck = True``.
+
+"Gravity-aware": the acceleration is a fit parameter with a Gaussian prior centred on g
+(width :attr:`FitSettings.gravity_sigma_m_s2`, which leaves room for air drag), so short
+windows stay well-posed. "Robust": points farther than ``clip_sigma`` robust standard
+deviations from the fit are dropped and the fit is repeated (an outlier frame cannot pull
+the result).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from restitution.errors import FitError
+from restitution.kinematics import Kinematics
+from restitution.uncertainty import propagate, ratio_error, window_spread
+
+STANDARD_GRAVITY_M_S2 = 9.80665
+
+#: a rise of this many surface margins above the deepest point so far marks the rebound
+_REVERSAL_DEPTH = 10.0
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Window choices and priors of the free-flight fits (SI).
+
+    Attributes
+    ----------
+    approach_window_s : float
+        Duration of the approach window, ending at the last frame before the surface margin.
+    rebound_window_s : float
+        Duration of the rebound window, starting at the first free frame after rupture
+        (dry: after the loss of contact).
+    surface_margin_m : float
+        Frames whose granule bottom is closer than this to the surface (``x > -margin``) are
+        excluded from both fits (meniscus, reflections, partial edges).
+    min_frames : int
+        Fewest frames a window may hold.
+    gravity_m_s2, gravity_sigma_m_s2 : float
+        Prior on the free-flight acceleration (positive downward) and its one-sigma width.
+    clip_sigma : float
+        Outlier threshold in robust standard deviations of the residuals.
+    window_factors : tuple of float
+        Window-duration factors tried for the window-sensitivity part of ``e_n_err``.
+    margin_factor : float
+        The surface margin is also tried multiplied by this factor.
+    """
+
+    approach_window_s: float = 4.0e-3
+    rebound_window_s: float = 3.0e-3
+    surface_margin_m: float = 0.15e-3
+    min_frames: int = 5
+    gravity_m_s2: float = STANDARD_GRAVITY_M_S2
+    gravity_sigma_m_s2: float = 2.0
+    clip_sigma: float = 4.0
+    window_factors: tuple[float, ...] = (0.6, 1.5)
+    margin_factor: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("approach_window_s", "rebound_window_s", "surface_margin_m", "gravity_sigma_m_s2"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"FitSettings.{name} must be positive, got {getattr(self, name)!r}")
+        if self.min_frames < 3:
+            raise ValueError(f"FitSettings.min_frames must be at least 3, got {self.min_frames}")
+
+
+@dataclass(frozen=True)
+class FlightFit:
+    """A parabola ``x(t) = x0 + v0 (t - t_ref) + a (t - t_ref)^2 / 2`` fitted to free flight.
+
+    Attributes
+    ----------
+    params : ndarray, shape (3,)
+        ``x0`` (m), ``v0`` (m/s), ``a`` (m/s^2), positive downward.
+    cov : ndarray, shape (3, 3)
+        Their covariance.
+    t_ref_s : float
+        Reference time of the parameters, s from frame 0.
+    t_s : ndarray
+        Times of the window's frames, s.
+    used : ndarray of bool
+        Which of them survived the outlier rejection.
+    rms_m : float
+        RMS residual of the used frames, m.
+    """
+
+    params: np.ndarray
+    cov: np.ndarray
+    t_ref_s: float
+    t_s: np.ndarray
+    used: np.ndarray
+    rms_m: float
+
+    def position(self, t_s: np.ndarray | float) -> np.ndarray:
+        """Fitted ``x`` at ``t_s`` (m)."""
+        x0, v0, a = self.params
+        tau = np.asarray(t_s, dtype=float) - self.t_ref_s
+        return x0 + v0 * tau + 0.5 * a * tau**2
+
+    def velocity(self, t_s: np.ndarray | float) -> np.ndarray:
+        """Fitted ``dx/dt`` at ``t_s`` (m/s)."""
+        _, v0, a = self.params
+        return v0 + a * (np.asarray(t_s, dtype=float) - self.t_ref_s)
+
+    def crossing_time(self, x_m: float, near_s: float) -> float:
+        """Time when the parabola passes ``x_m``, the root nearest ``near_s`` (s); NaN if none."""
+        return _crossing_time(self.params, self.t_ref_s, x_m, near_s)
+
+
+def _crossing_time(params: np.ndarray, t_ref: float, x_m: float, near_s: float) -> float:
+    x0, v0, a = params
+    c = x0 - x_m
+    if abs(a) < 1e-12:
+        return t_ref - c / v0 if v0 != 0 else float("nan")
+    disc = v0 * v0 - 2.0 * a * c
+    if disc < 0:
+        return float("nan")
+    roots = t_ref + (-v0 + np.array([1.0, -1.0]) * np.sqrt(disc)) / a
+    return float(roots[np.argmin(np.abs(roots - near_s))])
+
+
+def fit_flight(
+    t_s: np.ndarray, x_m: np.ndarray, x_err_m: np.ndarray, *, t_ref_s: float, settings: FitSettings
+) -> FlightFit:
+    """Robust, gravity-aware least-squares parabola through one free-flight window.
+
+    Parameters
+    ----------
+    t_s, x_m : ndarray, shape (n,)
+        Times (s) and displacements (m) of the window's frames.
+    x_err_m : ndarray, shape (n,)
+        Tracker's one-sigma position errors (m; NaN when unknown): the floor of the noise scale.
+    t_ref_s : float
+        Time at which the parameters are expressed (choose it near the evaluation instant).
+    settings : FitSettings
+        Prior and outlier threshold.
+
+    Returns
+    -------
+    FlightFit
+
+    Raises
+    ------
+    FitError
+        When fewer than ``settings.min_frames`` frames remain.
+    """
+    n = len(t_s)
+    if n < settings.min_frames:
+        raise FitError(f"only {n} free-flight frames, need {settings.min_frames}")
+    tau = t_s - t_ref_s
+    design = np.column_stack([np.ones(n), tau, 0.5 * tau**2])
+    finite_err = x_err_m[np.isfinite(x_err_m) & (x_err_m > 0)]
+    noise_floor = float(np.median(finite_err)) if finite_err.size else 1e-9
+    prior_row = np.array([[0.0, 0.0, 1.0 / settings.gravity_sigma_m_s2]])
+    prior_target = np.array([settings.gravity_m_s2 / settings.gravity_sigma_m_s2])
+    used = np.ones(n, dtype=bool)
+    sigma = noise_floor
+    for _ in range(6):
+        a_w = np.vstack([design[used] / sigma, prior_row])
+        y_w = np.concatenate([x_m[used] / sigma, prior_target])
+        params, *_ = np.linalg.lstsq(a_w, y_w, rcond=None)
+        resid = x_m - design @ params
+        dof = max(int(used.sum()) - 2, 1)  # the prior pins the third parameter
+        rms = float(np.sqrt(np.sum(resid[used] ** 2) / dof))
+        robust = 1.4826 * float(np.median(np.abs(resid[used])))
+        sigma = max(rms, noise_floor)
+        new_used = np.abs(resid) <= settings.clip_sigma * max(robust, noise_floor)
+        if new_used.sum() < settings.min_frames or np.array_equal(new_used, used):
+            break
+        used = new_used
+    if used.sum() < settings.min_frames:
+        raise FitError(f"only {int(used.sum())} frames left after outlier rejection")
+    a_w = np.vstack([design[used] / sigma, prior_row])
+    cov = np.linalg.inv(a_w.T @ a_w)
+    return FlightFit(
+        params=params, cov=cov, t_ref_s=t_ref_s, t_s=t_s, used=used,
+        rms_m=float(np.sqrt(np.mean(resid[used] ** 2))),
+    )
+
+
+@dataclass(frozen=True)
+class _Windows:
+    approach: np.ndarray  # row indices into the kinematics table
+    rebound: np.ndarray
+    rupture_t_s: float
+    rupture_t_err_s: float
+
+
+@dataclass(frozen=True)
+class ImpactFit:
+    """Result of :func:`fit_impact` for one drop (SI; failures are values, not exceptions).
+
+    Attributes
+    ----------
+    success : bool
+        False when the drop could not be fitted; ``message`` says why, numbers are NaN.
+    status : str
+        ``"ok"`` or ``"error"``.
+    message : str
+        Empty on success, else the reason.
+    e_n, e_n_err : float
+        Normal restitution coefficient ``|v_R| / v`` and its one-sigma uncertainty.
+    e_n_err_fit, e_n_err_window : float
+        The statistical and the window-sensitivity parts of ``e_n_err``.
+    v_m_s, v_err_m_s : float
+        Impact speed at surface contact (dry: wall contact), m/s, positive.
+    v_r_m_s, v_r_err_m_s : float
+        Rebound speed at rupture (dry: loss of contact), m/s, positive; 0 when stuck.
+    t_contact_s : float
+        Instant of surface contact (dry: wall contact), s from frame 0.
+    t_rupture_s : float
+        Instant of bridge rupture (dry: loss of wall contact), s from frame 0; NaN when stuck.
+    rupture_height_m : float
+        Height of the granule's lowest point above the film surface at rupture, m.
+    stuck, dry : bool
+        Whether the granule stuck, and whether the wall was dry.
+    n_approach, n_rebound : int
+        Frames used by each fit.
+    approach, rebound : FlightFit or None
+        The fits themselves (for plots).
+    """
+
+    success: bool
+    status: str
+    message: str
+    e_n: float = np.nan
+    e_n_err: float = np.nan
+    e_n_err_fit: float = np.nan
+    e_n_err_window: float = np.nan
+    v_m_s: float = np.nan
+    v_err_m_s: float = np.nan
+    v_r_m_s: float = np.nan
+    v_r_err_m_s: float = np.nan
+    t_contact_s: float = np.nan
+    t_rupture_s: float = np.nan
+    rupture_height_m: float = np.nan
+    stuck: bool = False
+    dry: bool = False
+    n_approach: int = 0
+    n_rebound: int = 0
+    approach: FlightFit | None = field(default=None, repr=False)
+    rebound: FlightFit | None = field(default=None, repr=False)
+
+    @classmethod
+    def failed(cls, message: str) -> ImpactFit:
+        """A failed fit carrying ``message``."""
+        return cls(success=False, status="error", message=message)
+
+    def as_row(self) -> dict[str, Any]:
+        """The drops.csv fields of this fit, in lab units (ms, mm); see docs/restitution.md."""
+        return {
+            "status": self.status,
+            "error": self.message,
+            "e_n": self.e_n,
+            "e_n_err": self.e_n_err,
+            "e_n_err_fit": self.e_n_err_fit,
+            "e_n_err_window": self.e_n_err_window,
+            "v_impact_m_s": self.v_m_s,
+            "v_impact_err_m_s": self.v_err_m_s,
+            "v_rebound_m_s": self.v_r_m_s,
+            "v_rebound_err_m_s": self.v_r_err_m_s,
+            "stuck": self.stuck,
+            "dry": self.dry,
+            "t_impact_ms": self.t_contact_s * 1e3,
+            "t_rupture_ms": self.t_rupture_s * 1e3,
+            "rupture_height_mm": self.rupture_height_m * 1e3,
+            "n_approach": self.n_approach,
+            "n_rebound": self.n_rebound,
+        }
+
+
+def _free(table: pd.DataFrame, margin_m: float) -> np.ndarray:
+    """Mask of frames in free flight above the surface margin with a clean edge."""
+    return (
+        (table["quality"].to_numpy() == "ok")
+        & ~table["bridge"].to_numpy()
+        & ~table["in_film"].to_numpy()
+        & ~table["touching_wall"].to_numpy()
+        & (table["x_m"].to_numpy() < -margin_m)
+    )
+
+
+def _leading_run(mask: np.ndarray, start: int) -> np.ndarray:
+    """Indices of the contiguous run of True in ``mask`` beginning at ``start``."""
+    stop = start
+    while stop < len(mask) and mask[stop]:
+        stop += 1
+    return np.arange(start, stop)
+
+
+def _rupture_from_bridge(table: pd.DataFrame, free: np.ndarray, after: int) -> tuple[float, float]:
+    """Rupture instant from the bridge flags when the tracker gave none: NaN when none is seen."""
+    bridge = table["bridge"].to_numpy()
+    t = table["t_s"].to_numpy()
+    bridged = np.flatnonzero(bridge[after:]) + after
+    if bridged.size == 0:
+        return np.nan, np.nan
+    last = int(bridged[-1])
+    if last + 1 >= len(t) or not free[last + 1]:
+        return np.nan, np.nan
+    gap = t[last + 1] - t[last]
+    return 0.5 * (t[last] + t[last + 1]), gap / np.sqrt(12.0)
+
+
+def _impact_index(x: np.ndarray, margin_m: float) -> int:
+    """Index of the first frame at the surface (``x >= -margin``) or, if the impact fell
+    between frames, of the deepest frame before the first clear reversal."""
+    reached = np.flatnonzero(x >= -margin_m)
+    running_max = np.maximum.accumulate(x)
+    reversed_ = np.flatnonzero(x < running_max - _REVERSAL_DEPTH * margin_m)
+    if reversed_.size:
+        turn = int(np.argmax(x[: reversed_[0]]))
+        return int(min(turn, reached[0])) if reached.size else turn
+    if reached.size:
+        return int(reached[0])
+    raise FitError("the granule never reaches the film surface / wall in this recording")
+
+
+def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
+    table = kin.table
+    t = table["t_s"].to_numpy()
+    x = table["x_m"].to_numpy()
+    free = _free(table, s.surface_margin_m)
+    first_reach = _impact_index(x, s.surface_margin_m)
+    approach = np.flatnonzero(free[:first_reach])
+    if approach.size == 0:
+        raise FitError("no free-fall frames before the impact")
+    approach = approach[t[approach] >= t[approach[-1]] - s.approach_window_s]
+    if kin.dry:
+        after = np.flatnonzero(free[first_reach:]) + first_reach
+        if after.size == 0:
+            raise FitError("no free rebound frames after the wall contact")
+        rebound = _leading_run(free, int(after[0]))
+        return _Windows(approach, _limit(rebound, t, s.rebound_window_s), np.nan, np.nan)
+    rupture_t, rupture_err = kin.rupture_t_s, kin.rupture_t_err_s
+    if not np.isfinite(rupture_t):
+        rupture_t, rupture_err = _rupture_from_bridge(table, free, first_reach)
+    if not np.isfinite(rupture_t):
+        return _Windows(approach, np.array([], dtype=int), np.nan, np.nan)
+    after = np.flatnonzero(free & (t > rupture_t))
+    if after.size == 0:
+        raise FitError(f"no free-flight frames after the rupture at {rupture_t * 1e3:.3f} ms")
+    rebound = _leading_run(free, int(after[0]))
+    err = rupture_err if np.isfinite(rupture_err) else 0.0
+    return _Windows(approach, _limit(rebound, t, s.rebound_window_s), rupture_t, err)
+
+
+def _limit(rebound: np.ndarray, t: np.ndarray, window_s: float) -> np.ndarray:
+    return rebound[t[rebound] <= t[rebound[0]] + window_s]
+
+
+def _columns(kin: Kinematics, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    table = kin.table
+    return (table["t_s"].to_numpy()[idx], table["x_m"].to_numpy()[idx], table["x_err_m"].to_numpy()[idx])
+
+
+def _contact(fit: FlightFit) -> tuple[float, float, float]:
+    """Surface-contact instant (s), speed there (m/s) and its one-sigma error."""
+    t_last = float(fit.t_s[-1])
+
+    def speed(p: np.ndarray) -> float:
+        tc = _crossing_time(p, fit.t_ref_s, 0.0, t_last)
+        return float(p[1] + p[2] * (tc - fit.t_ref_s))
+
+    tc = fit.crossing_time(0.0, t_last)
+    return tc, speed(fit.params), propagate(speed, fit.params, fit.cov)
+
+
+def _single(kin: Kinematics, s: FitSettings) -> ImpactFit:
+    win = _select_windows(kin, s)
+    t, x, err = _columns(kin, win.approach)
+    approach = fit_flight(t, x, err, t_ref_s=float(t[-1]), settings=s)
+    t_contact, v, v_err = _contact(approach)
+    if not (np.isfinite(v) and v > 0):
+        raise FitError("the approach fit never reaches the surface moving downward")
+    if win.rebound.size == 0:
+        return ImpactFit(
+            success=True, status="ok", message="", e_n=0.0, e_n_err=0.0, e_n_err_fit=0.0,
+            e_n_err_window=0.0, v_m_s=v, v_err_m_s=v_err, v_r_m_s=0.0, v_r_err_m_s=0.0,
+            t_contact_s=t_contact, stuck=True, dry=kin.dry, n_approach=int(approach.used.sum()),
+            approach=approach,
+        )
+    t, x, err = _columns(kin, win.rebound)
+    rebound = fit_flight(t, x, err, t_ref_s=float(t[0]), settings=s)
+    if kin.dry:
+        t_release = rebound.crossing_time(0.0, float(t[0]))
+
+        def rebound_speed(p: np.ndarray) -> float:
+            tr = _crossing_time(p, rebound.t_ref_s, 0.0, float(t[0]))
+            return float(-(p[1] + p[2] * (tr - rebound.t_ref_s)))
+
+        v_r = rebound_speed(rebound.params)
+        v_r_err = propagate(rebound_speed, rebound.params, rebound.cov)
+        height = 0.0
+    else:
+        t_release = win.rupture_t_s
+        v_r = float(-rebound.velocity(t_release))
+        v_r_err = float(np.hypot(
+            propagate(lambda p: p[1] + p[2] * (t_release - rebound.t_ref_s), rebound.params, rebound.cov),
+            rebound.params[2] * win.rupture_t_err_s,
+        ))
+        height = float(-rebound.position(t_release))
+    if not (np.isfinite(v_r) and v_r > 0):
+        raise FitError("the rebound fit does not move upward at the rupture / loss of contact")
+    e_n = v_r / v
+    e_err = ratio_error(v_r, v_r_err, v, v_err)
+    return ImpactFit(
+        success=True, status="ok", message="", e_n=e_n, e_n_err=e_err, e_n_err_fit=e_err,
+        e_n_err_window=0.0, v_m_s=v, v_err_m_s=v_err, v_r_m_s=v_r, v_r_err_m_s=v_r_err,
+        t_contact_s=t_contact, t_rupture_s=t_release, rupture_height_m=height, stuck=False,
+        dry=kin.dry, n_approach=int(approach.used.sum()), n_rebound=int(rebound.used.sum()),
+        approach=approach, rebound=rebound,
+    )
+
+
+def _variants(s: FitSettings) -> list[FitSettings]:
+    out = [replace(s, surface_margin_m=s.surface_margin_m * s.margin_factor)]
+    for f in s.window_factors:
+        out.append(replace(s, approach_window_s=s.approach_window_s * f))
+        out.append(replace(s, rebound_window_s=s.rebound_window_s * f))
+    return out
+
+
+def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> ImpactFit:
+    """Fit one drop: impact speed, rebound speed, ``e_n`` and its uncertainty.
+
+    Parameters
+    ----------
+    kin : Kinematics
+        The drop in SI, from :func:`restitution.kinematics.to_physical`.
+    settings : FitSettings
+        Windows and priors.
+
+    Returns
+    -------
+    ImpactFit
+        ``success`` False (with a message) when the drop cannot be fitted. ``e_n_err`` is
+        the quadrature sum of the fit-covariance part and the RMS change of ``e_n`` over
+        the window variants of :attr:`FitSettings.window_factors` and
+        :attr:`FitSettings.margin_factor`.
+    """
+    try:
+        nominal = _single(kin, settings)
+    except FitError as exc:
+        return ImpactFit.failed(str(exc))
+    if nominal.stuck:
+        return nominal
+    values = []
+    for variant in _variants(settings):
+        try:
+            values.append(_single(kin, variant).e_n)
+        except FitError:
+            continue
+    spread = window_spread(nominal.e_n, values)
+    return replace(nominal, e_n_err_window=spread, e_n_err=float(np.hypot(nominal.e_n_err_fit, spread)))

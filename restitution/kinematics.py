@@ -1,0 +1,246 @@
+"""Pixels -> SI: the one unit boundary between a Track and the physics of a drop.
+
+Everything downstream of :func:`to_physical` is SI (m, s, m/s). The paper's
+convention for the displacement is used throughout: ``x`` is the granule
+centre's *downward* displacement, ``x = 0`` when the granule's lowest point
+reaches the liquid surface, ``x = h_s`` at wall contact, ``x < 0`` above the
+surface. For a dry wall the surface is the wall, so ``x = 0`` at wall contact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from restitution.errors import KinematicsError
+
+if TYPE_CHECKING:
+    from tracking.track import TrackMeta
+
+#: Track columns the kinematics need (CONTRACTS.md section 4)
+REQUIRED_TRACK_COLUMNS = ("frame", "t_s", "row_px", "radius_px", "quality")
+
+#: half-width (samples) of the local quadratic used for the smoothed derivative v(x)
+VELOCITY_HALF_WIDTH = 2
+
+
+@dataclass(frozen=True)
+class ScaleCalibration:
+    """The image scale of one recording.
+
+    Attributes
+    ----------
+    m_per_px : float
+        Scale, m per pixel.
+    m_per_px_err : float
+        One-sigma uncertainty of the scale, m per pixel (0 when given by the user or metadata).
+    source : str
+        ``"given"`` (CLI/sidecar ``mm_per_px``) or ``"diameter"`` (calibrated from the known
+        granule diameter and the measured free-flight radius).
+    """
+
+    m_per_px: float
+    m_per_px_err: float
+    source: str
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """The physical view of one tracked drop.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per usable frame: ``frame``, ``t_s``, ``x_m`` (paper's displacement),
+        ``x_err_m`` (one-sigma), ``v_m_s`` (smoothed derivative, positive downward),
+        ``neck_m`` (full neck width, NaN without a bridge), ``bridge``, ``in_film``,
+        ``touching_wall`` (bool), ``quality`` (str).
+    scale : ScaleCalibration
+        Image scale used.
+    radius_m : float
+        Granule radius measured in free flight, m.
+    layer_thickness_m : float
+        Film thickness seen in the image (wall row minus surface row), m; 0 for a dry wall.
+    dry : bool
+        True when the tracker saw no liquid film.
+    rupture_t_s, rupture_t_err_s : float
+        Bridge rupture time from frame 0 and its one-sigma error, s (NaN when none was seen).
+    """
+
+    table: pd.DataFrame
+    scale: ScaleCalibration
+    radius_m: float
+    layer_thickness_m: float
+    dry: bool
+    rupture_t_s: float
+    rupture_t_err_s: float
+
+
+def _positive_or_none(value: float | None, name: str) -> float | None:
+    if value is None:
+        return None
+    value = float(value)
+    if not np.isfinite(value) or value <= 0:
+        raise KinematicsError(f"{name} must be a positive number, got {value!r}")
+    return value
+
+
+def calibrate_scale(
+    meta: TrackMeta, *, mm_per_px: float | None = None, granule_diameter_mm: float | None = None
+) -> ScaleCalibration:
+    """Return the image scale: the given ``mm_per_px`` or one calibrated from the granule diameter.
+
+    Parameters
+    ----------
+    meta : tracking.track.TrackMeta
+        Tracker summary; ``radius_free_px`` and ``radius_free_err_px`` are used for calibration.
+    mm_per_px : float, optional
+        Known scale, mm per pixel. Takes precedence.
+    granule_diameter_mm : float, optional
+        Known granule diameter, mm; used when ``mm_per_px`` is None.
+
+    Returns
+    -------
+    ScaleCalibration
+        Scale in m per pixel with its uncertainty and source.
+
+    Raises
+    ------
+    KinematicsError
+        When neither value is given, a value is not positive, or the tracker measured no radius.
+    """
+    mm_per_px = _positive_or_none(mm_per_px, "mm_per_px")
+    granule_diameter_mm = _positive_or_none(granule_diameter_mm, "granule_diameter_mm")
+    if mm_per_px is not None:
+        return ScaleCalibration(m_per_px=mm_per_px * 1e-3, m_per_px_err=0.0, source="given")
+    if granule_diameter_mm is None:
+        raise KinematicsError(
+            "no image scale: give mm_per_px (CLI --mm-per-px or sidecar) or the granule "
+            "diameter (--diameter-mm or sidecar granule_diameter_mm) to calibrate from"
+        )
+    radius_px = float(meta.radius_free_px)
+    if not np.isfinite(radius_px) or radius_px <= 0:
+        raise KinematicsError("cannot calibrate the scale: the tracker measured no free-flight radius")
+    radius_err_px = float(meta.radius_free_err_px) if np.isfinite(meta.radius_free_err_px) else 0.0
+    m_per_px = granule_diameter_mm * 1e-3 / (2.0 * radius_px)
+    return ScaleCalibration(
+        m_per_px=m_per_px, m_per_px_err=m_per_px * radius_err_px / radius_px, source="diameter"
+    )
+
+
+def smoothed_velocity(t_s: np.ndarray, x_m: np.ndarray, half_width: int = VELOCITY_HALF_WIDTH) -> np.ndarray:
+    """Derivative of ``x(t)`` from a local quadratic over ``2 * half_width + 1`` samples.
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n,)
+        Sample times, s, increasing (need not be uniform).
+    x_m : ndarray, shape (n,)
+        Displacement, m.
+    half_width : int
+        Neighbours on each side used for each local fit.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        dx/dt, m/s; NaN when fewer than three samples exist.
+    """
+    n = len(t_s)
+    v = np.full(n, np.nan)
+    if n < 3:
+        return v
+    for i in range(n):
+        lo = max(0, min(i - half_width, n - (2 * half_width + 1)))
+        hi = min(n, lo + 2 * half_width + 1)
+        dt = t_s[lo:hi] - t_s[i]
+        coeffs = np.polyfit(dt, x_m[lo:hi], deg=min(2, hi - lo - 1))
+        v[i] = coeffs[-2]
+    return v
+
+
+def _column(track: pd.DataFrame, name: str, default: Any) -> pd.Series:
+    if name in track.columns:
+        return track[name]
+    return pd.Series(default, index=track.index)
+
+
+def to_physical(
+    track: pd.DataFrame,
+    meta: TrackMeta,
+    *,
+    mm_per_px: float | None = None,
+    granule_diameter_mm: float | None = None,
+) -> Kinematics:
+    """Convert a Track (pixels, frames) into the paper's kinematics (SI).
+
+    Parameters
+    ----------
+    track : pandas.DataFrame
+        Track table of :func:`tracking.track.track_recording` (CONTRACTS.md section 4). Rows
+        whose ``quality`` is ``"lost"`` or whose ``row_px`` is NaN are dropped.
+    meta : tracking.track.TrackMeta
+        Tracker summary: ``surface_row_px``, ``wall_row_px``, ``radius_free_px``, ``dry``,
+        ``rupture_t_s``, ``rupture_t_err_s``.
+    mm_per_px : float, optional
+        Known scale, mm per pixel.
+    granule_diameter_mm : float, optional
+        Known granule diameter, mm, to calibrate the scale when ``mm_per_px`` is None.
+
+    Returns
+    -------
+    Kinematics
+        The SI table and the drop's constants.
+
+    Notes
+    -----
+    Units in: pixels (row index growing downward, pixel centres at integer rows) and
+    seconds. Units out: metres and seconds. With ``R`` the free-flight radius,
+    ``x = (row_px + R - surface_row_px) * m_per_px``, so ``x = 0`` when the granule's lowest
+    point is on the surface line.
+    """
+    missing = [c for c in REQUIRED_TRACK_COLUMNS if c not in track.columns]
+    if missing:
+        raise KinematicsError(f"track table lacks the columns {missing}")
+    scale = calibrate_scale(meta, mm_per_px=mm_per_px, granule_diameter_mm=granule_diameter_mm)
+    radius_px = float(meta.radius_free_px)
+    if not np.isfinite(radius_px):
+        radius_px = float(np.nanmedian(track["radius_px"]))
+    surface_row = float(meta.surface_row_px)
+    if not np.isfinite(surface_row):
+        raise KinematicsError("the tracker found no film surface / wall line (surface_row_px is NaN)")
+
+    usable = (track["quality"] != "lost") & track["row_px"].notna() & track["t_s"].notna()
+    rows = track.loc[usable].sort_values("t_s")
+    s = scale.m_per_px
+    x_m = ((rows["row_px"] + radius_px - surface_row) * s).to_numpy(dtype=float)
+    t_s = rows["t_s"].to_numpy(dtype=float)
+    row_err = _column(rows, "row_err_px", np.nan).to_numpy(dtype=float)
+    table = pd.DataFrame(
+        {
+            "frame": rows["frame"].to_numpy(),
+            "t_s": t_s,
+            "x_m": x_m,
+            "x_err_m": row_err * s,
+            "v_m_s": smoothed_velocity(t_s, x_m),
+            "neck_m": _column(rows, "neck_px", np.nan).to_numpy(dtype=float) * s,
+            "bridge": _column(rows, "bridge", False).fillna(False).to_numpy(dtype=bool),
+            "in_film": _column(rows, "in_film", False).fillna(False).to_numpy(dtype=bool),
+            "touching_wall": _column(rows, "touching_wall", False).fillna(False).to_numpy(dtype=bool),
+            "quality": rows["quality"].to_numpy(dtype=object),
+        }
+    )
+    layer_px = float(meta.wall_row_px) - surface_row
+    rupture_t = float(meta.rupture_t_s) if meta.rupture_t_s is not None else np.nan
+    rupture_err = float(meta.rupture_t_err_s) if meta.rupture_t_err_s is not None else np.nan
+    return Kinematics(
+        table=table,
+        scale=scale,
+        radius_m=radius_px * s,
+        layer_thickness_m=max(layer_px, 0.0) * s if np.isfinite(layer_px) else np.nan,
+        dry=bool(meta.dry),
+        rupture_t_s=rupture_t,
+        rupture_t_err_s=rupture_err,
+    )

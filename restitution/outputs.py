@@ -1,0 +1,156 @@
+"""Output files of a batch run: atomic writes and the skip-unchanged cache.
+
+Every file is written to a temporary name in its destination folder and then moved into
+place with :func:`os.replace`, so a crash or a parallel reader never sees half a file.
+A recording is skipped on a re-run when its *input key* is unchanged: the key hashes the
+recording's path, size and modification time (and those of its sidecar and the folder's
+``experiment.json``), the processing settings and the package version.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Callable, Mapping
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+#: sub-folder of DIR holding one JSON result per recording (row + input key)
+CACHE_DIR = "cache"
+
+
+def package_version() -> str:
+    """Installed wetimpact version, or ``"unknown"``."""
+    try:
+        return version("wetimpact")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
+    """Write ``path`` atomically: ``write(tmp)`` fills a temporary file, then it replaces ``path``.
+
+    Parameters
+    ----------
+    path : Path
+        Destination; its folder is created when missing.
+    write : callable
+        Called with the temporary path (same folder, same suffix) to write the content.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def write_text(path: Path, text: str) -> Path:
+    """Atomically write ``text`` (UTF-8) to ``path``."""
+    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def write_json(path: Path, data: Mapping[str, Any]) -> Path:
+    """Atomically write ``data`` as indented JSON (NaN written as null)."""
+    return write_text(path, json.dumps(_jsonable(data), indent=2, sort_keys=True) + "\n")
+
+
+def write_table(path: Path, table: pd.DataFrame) -> Path:
+    """Atomically write ``table`` as CSV (``.csv``) or parquet (``.parquet``), without the index."""
+    if path.suffix == ".parquet":
+        return atomic_write(path, lambda tmp: table.to_parquet(tmp, index=False))
+    return atomic_write(path, lambda tmp: table.to_csv(tmp, index=False))
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if hasattr(value, "item"):  # numpy scalars
+        value = value.item()
+    if isinstance(value, float) and value != value:
+        return None
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return str(value)
+
+
+def _file_stamp(path: Path) -> list[Any] | None:
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    if path.is_dir():
+        entries = sorted(p for p in path.iterdir() if p.is_file())
+        return [str(path), sum(p.stat().st_size for p in entries), max((p.stat().st_mtime_ns for p in entries), default=0)]
+    return [str(path.resolve()), st.st_size, st.st_mtime_ns]
+
+
+def input_key(recording: Path, settings: Mapping[str, Any]) -> str:
+    """Hash of everything a recording's result depends on.
+
+    Parameters
+    ----------
+    recording : Path
+        The recording (file or image folder).
+    settings : mapping
+        JSON-able processing settings.
+
+    Returns
+    -------
+    str
+        Hex SHA-256 over the recording's, its sidecar's and ``experiment.json``'s stamps
+        (path, size, mtime), the settings and the package version.
+    """
+    recording = Path(recording)
+    sidecar = recording.with_name(recording.name + ".json") if recording.is_dir() else recording.with_suffix(".json")
+    payload = {
+        "recording": _file_stamp(recording),
+        "sidecar": _file_stamp(sidecar),
+        "experiment": _file_stamp(recording.parent / "experiment.json"),
+        "settings": _jsonable(settings),
+        "version": package_version(),
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def cache_path(out_dir: Path, video: str) -> Path:
+    """Where the cached result of ``video`` lives in ``out_dir``."""
+    return Path(out_dir) / CACHE_DIR / f"{video}.json"
+
+
+def load_cached_row(out_dir: Path, video: str, key: str) -> dict[str, Any] | None:
+    """The cached drops row of ``video`` if it was made from the same inputs (``key``), else None.
+
+    Error rows are never reused (a failure may be transient or fixed by now).
+    """
+    path = cache_path(out_dir, video)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    row = data.get("row")
+    if data.get("key") != key or not isinstance(row, dict) or row.get("status") != "ok":
+        return None
+    return {k: (float("nan") if v is None else v) for k, v in row.items()}
+
+
+def store_cached_row(out_dir: Path, video: str, key: str, row: Mapping[str, Any]) -> Path:
+    """Remember ``row`` of ``video`` under the input ``key``."""
+    return write_json(cache_path(out_dir, video), {"key": key, "row": dict(row)})

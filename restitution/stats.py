@@ -1,0 +1,157 @@
+"""Per-condition statistics of the drops table (``wetimpact stats``).
+
+Drops are grouped by their condition fields (every drops.csv column that is not a result
+column: layer_thickness_mm, viscosity_mPas, ...). Only rows with ``status == "ok"`` enter
+the statistics; stuck drops count with ``e_n = 0`` (the paper's convention: a stuck granule
+has zero restitution). The 95 % confidence interval of the mean is a percentile bootstrap,
+because measured e_n is bounded and skewed near sticking; the sticking fraction gets a
+Wilson score interval, which stays inside [0, 1] for 0 or n stuck drops.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+#: normal quantile of a two-sided 95 % interval
+Z_95 = 1.959963984540054
+#: bootstrap resamples for the CI of the mean
+N_BOOTSTRAP = 4000
+#: Tukey fence factor for flagging outlier drops
+OUTLIER_IQR_FACTOR = 1.5
+
+
+def bootstrap_mean_ci(values: np.ndarray, *, n_resamples: int = N_BOOTSTRAP, seed: int = 0) -> tuple[float, float]:
+    """Percentile-bootstrap 95 % confidence interval of the mean.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n,)
+        Sample (NaN-free).
+    n_resamples : int
+        Bootstrap resamples.
+    seed : int
+        Seed of the resampling (the result is reproducible).
+
+    Returns
+    -------
+    (float, float)
+        Lower and upper bound; NaN for fewer than two values.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.size < 2:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    means = values[rng.integers(0, values.size, size=(n_resamples, values.size))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return float(low), float(high)
+
+
+def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion.
+
+    Parameters
+    ----------
+    successes, n : int
+        Count and trials.
+    z : float
+        Normal quantile (1.96 for 95 %).
+
+    Returns
+    -------
+    (float, float)
+        Bounds in [0, 1]; NaN when ``n == 0``.
+    """
+    if n == 0:
+        return float("nan"), float("nan")
+    p = successes / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z / denom * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return float(max(0.0, centre - half)), float(min(1.0, centre + half))
+
+
+def outlier_mask(values: np.ndarray, factor: float = OUTLIER_IQR_FACTOR) -> np.ndarray:
+    """True for values outside the Tukey fences ``[Q1 - f IQR, Q3 + f IQR]``."""
+    values = np.asarray(values, dtype=float)
+    if values.size < 4:
+        return np.zeros(values.size, dtype=bool)
+    q1, q3 = np.percentile(values, [25, 75])
+    iqr = q3 - q1
+    return (values < q1 - factor * iqr) | (values > q3 + factor * iqr)
+
+
+def _label(keys: dict[str, object]) -> str:
+    parts = [f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in keys.items()]
+    return ", ".join(parts) if parts else "all drops"
+
+
+def _summary(group: pd.DataFrame) -> dict[str, object]:
+    ok = group[group["status"] == "ok"]
+    e_n = ok["e_n"].to_numpy(dtype=float)
+    e_n = e_n[np.isfinite(e_n)]
+    stuck = ok["stuck"].astype(bool).to_numpy()
+    n_ok, n_stuck = len(ok), int(stuck.sum())
+    ci = bootstrap_mean_ci(e_n)
+    stuck_ci = wilson_interval(n_stuck, n_ok)
+    outliers = ok["video"].to_numpy()[np.isfinite(ok["e_n"].to_numpy(dtype=float))][outlier_mask(e_n)]
+    quart = np.percentile(e_n, [25, 50, 75]) if e_n.size else [np.nan] * 3
+    v = ok["v_impact_m_s"].to_numpy(dtype=float)
+    bouncing = ok[~ok["stuck"].astype(bool)]
+    return {
+        "n": len(group),
+        "n_ok": n_ok,
+        "n_failed": len(group) - n_ok,
+        "n_stuck": n_stuck,
+        "e_n_mean": float(e_n.mean()) if e_n.size else np.nan,
+        "e_n_std": float(e_n.std(ddof=1)) if e_n.size > 1 else np.nan,
+        "e_n_median": float(quart[1]),
+        "e_n_q25": float(quart[0]),
+        "e_n_q75": float(quart[2]),
+        "e_n_ci_low": ci[0],
+        "e_n_ci_high": ci[1],
+        "e_n_err_median": float(np.nanmedian(bouncing["e_n_err"])) if len(bouncing) else np.nan,
+        "stuck_fraction": n_stuck / n_ok if n_ok else np.nan,
+        "stuck_ci_low": stuck_ci[0],
+        "stuck_ci_high": stuck_ci[1],
+        "v_impact_mean_m_s": float(np.nanmean(v)) if np.isfinite(v).any() else np.nan,
+        "v_impact_std_m_s": float(np.nanstd(v, ddof=1)) if np.isfinite(v).sum() > 1 else np.nan,
+        "rupture_height_mean_mm": float(np.nanmean(bouncing["rupture_height_mm"])) if len(bouncing) and bouncing["rupture_height_mm"].notna().any() else np.nan,
+        "n_outliers": int(len(outliers)),
+        "outliers": ";".join(map(str, outliers)),
+        "videos": ";".join(map(str, group["video"])),
+    }
+
+
+def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.DataFrame:
+    """Statistics of e_n and sticking per condition.
+
+    Parameters
+    ----------
+    drops : pandas.DataFrame
+        The drops table (drops.csv): ``video``, ``status``, ``e_n``, ``e_n_err``, ``stuck``,
+        ``v_impact_m_s``, ``rupture_height_mm`` and the condition fields.
+    condition_columns : sequence of str
+        Columns to group by (missing ones are ignored; none: one group of all drops).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per condition: the condition fields, ``condition_label``, ``n``, ``n_ok``,
+        ``n_failed``, ``n_stuck``, ``e_n_mean``, ``e_n_std``, ``e_n_median``, ``e_n_q25``,
+        ``e_n_q75``, ``e_n_ci_low``, ``e_n_ci_high`` (bootstrap 95 % CI of the mean),
+        ``e_n_err_median`` (median per-drop uncertainty), ``stuck_fraction``,
+        ``stuck_ci_low``, ``stuck_ci_high`` (Wilson 95 %), ``v_impact_mean_m_s``,
+        ``v_impact_std_m_s``, ``rupture_height_mean_mm``, ``n_outliers``, ``outliers``
+        (videos outside the Tukey fences, ``;``-separated), ``videos``.
+    """
+    keys = [c for c in condition_columns if c in drops.columns]
+    rows = []
+    groups = drops.groupby(keys, dropna=False, sort=True) if keys else [((), drops)]
+    for values, group in groups:
+        values = values if isinstance(values, tuple) else (values,)
+        cond = dict(zip(keys, values))
+        rows.append({**cond, "condition_label": _label(cond), **_summary(group)})
+    return pd.DataFrame(rows)
