@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 
 from restitution.errors import RestitutionError
+from restitution.outputs import write_text
 from restitution.report_template import FIGURE, PAGE, SECTION
 
 #: width in px of the per-drop thumbnails embedded in the report
@@ -211,11 +212,7 @@ def write_report(run_dir: str | Path, output: str | Path | None = None, *,
     """
     inputs = collect_report_inputs(run_dir)
     output = Path(output) if output is not None else inputs.run_dir / "report.html"
-    page = render_report(inputs, title=title)
-    tmp = output.with_name(output.name + ".tmp")
-    tmp.write_text(page, encoding="utf-8")
-    tmp.replace(output)
-    return output
+    return write_text(output, render_report(inputs, title=title))
 
 
 def _section(anchor: str, heading: str, body: str) -> str:
