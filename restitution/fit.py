@@ -63,7 +63,7 @@ class FitSettings:
         The surface margin is also tried multiplied by this factor.
     """
 
-    approach_window_s: float = 4.0e-3
+    approach_window_s: float = 6.0e-3
     rebound_window_s: float = 3.0e-3
     surface_margin_m: float = 0.15e-3
     min_frames: int = 5

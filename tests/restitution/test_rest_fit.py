@@ -1,0 +1,95 @@
+"""Approach / rebound fits against the known truth of synthetic track tables.
+
+The tables carry 0.07 px Gaussian centre noise (the tracker's expected precision at 70 px
+granule diameter) and an outlier frame of 2-4 px in the free flight. At 0.025 mm/px and
+4000 fps that noise gives a speed error of ~1e-3 m/s per fit, so |e_n - e_true| of a few
+1e-4 is expected: the issue's tolerances (median 0.005, 95th percentile 0.015) are the
+end-to-end budget, which the fit alone must meet with a wide margin.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rest_synthetic import make_drop
+
+from restitution.fit import FitSettings, fit_impact
+from restitution.kinematics import to_physical
+
+CONDITIONS = {
+    "dry": dict(layer_m=0.0, e_n=0.735),
+    "thin": dict(layer_m=100e-6, e_n=0.55, rupture_height_m=1.4e-3),
+    "thick": dict(layer_m=500e-6, e_n=0.2, rupture_height_m=2.5e-3, contact_duration_s=6e-3),
+    "slow": dict(layer_m=200e-6, v=1.0, e_n=0.3, rupture_height_m=1.6e-3),
+    "stuck": dict(layer_m=800e-6, stuck=True),
+}
+
+
+def _fits(condition: str, seeds: range):
+    for seed in seeds:
+        track, meta, truth = make_drop(seed=seed, **CONDITIONS[condition])
+        yield fit_impact(to_physical(track, meta, mm_per_px=0.025)), truth
+
+
+@pytest.mark.parametrize("condition", list(CONDITIONS))
+def test_e_n_and_v_match_the_truth(condition: str) -> None:
+    results = list(_fits(condition, range(8)))
+    assert all(f.success for f, _ in results), [f.message for f, _ in results]
+    assert [f.stuck for f, _ in results] == [t.stuck for _, t in results]
+    err = np.abs([f.e_n - t.e_n for f, t in results])
+    # a quarter of the issue's end-to-end budget (see the module docstring)
+    assert np.median(err) <= 0.005 / 4
+    assert np.max(err) <= 0.015 / 4
+    v_rel = np.abs([(f.v_m_s - t.v_m_s) / t.v_m_s for f, t in results])
+    assert np.max(v_rel) <= 0.005 / 2
+    for f, t in results:
+        # contact instant: an extrapolated position error of <= 0.1 px (2.5 um) at 1 m/s is
+        # 2.5 us; allow twice that (2 % of a frame)
+        assert f.t_contact_s == pytest.approx(t.t_contact_s, abs=5e-6)
+        if not t.stuck and condition != "dry":
+            # the tracker's rupture instant is the frame midpoint: error <= half a frame
+            assert f.t_rupture_s == pytest.approx(t.t_rupture_s, abs=0.5 / 4000 + 1e-9)
+            # height at the quantised rupture instant: <= v_R * half a frame off
+            assert f.rupture_height_m == pytest.approx(t.rupture_height_m, abs=t.v_r_m_s * 0.5 / 4000 + 5e-6)
+
+
+def test_stuck_drop_has_zero_e_n() -> None:
+    f, truth = next(_fits("stuck", range(1)))
+    assert (f.stuck, f.e_n, f.v_r_m_s, f.e_n_err) == (True, 0.0, 0.0, 0.0)
+    assert f.v_m_s == pytest.approx(truth.v_m_s, rel=0.005)
+
+
+def test_an_outlier_frame_does_not_pull_the_fit() -> None:
+    clean = [f.e_n for f, _ in _fits("thin", range(6))]
+    for seed in range(6):
+        track, meta, _ = make_drop(seed=seed, outliers=3, **CONDITIONS["thin"])
+        f = fit_impact(to_physical(track, meta, mm_per_px=0.025))
+        assert f.e_n == pytest.approx(clean[seed], abs=1e-3)  # same drop, 3 outliers added
+    # without rejection (threshold beyond the outliers) the same drops go wrong: the test can fail
+    loose = FitSettings(clip_sigma=1e6)
+    worst = max(abs(fit_impact(to_physical(*make_drop(seed=s, outliers=3, **CONDITIONS["thin"])[:2],
+                                           mm_per_px=0.025), loose).e_n - clean[s]) for s in range(6))
+    assert worst > 1e-3
+
+
+def test_reported_uncertainty_is_honest() -> None:
+    pulls, covered = [], []
+    for condition in ("dry", "thin", "thick"):
+        for f, t in _fits(condition, range(20, 40)):
+            pulls.append((f.e_n - t.e_n) / f.e_n_err)
+    pulls = np.asarray(pulls)
+    # not smaller than the real spread: the pull scatter must not exceed 1 (+ 20 % for 60
+    # samples' sampling error of a standard deviation) ...
+    assert np.std(pulls) <= 1.2
+    assert np.mean(np.abs(pulls) <= 2) >= 0.9
+    # ... and not uselessly large either (a sigma 5x too big would hide real errors)
+    assert np.std(pulls) >= 0.2
+
+
+def test_failure_is_a_value_with_a_reason() -> None:
+    track, meta, _ = make_drop(seed=0, layer_m=0.0, e_n=0.7)
+    f = fit_impact(to_physical(track.iloc[:30], meta, mm_per_px=0.025))  # cut before the impact
+    assert not f.success and f.status == "error"
+    assert "never reaches" in f.message
+    assert np.isnan(f.e_n)
+    assert f.as_row()["error"] == f.message

@@ -1,0 +1,72 @@
+"""Atomic writes, the skip-unchanged cache key and the parallel executor (local and dask)."""
+
+from __future__ import annotations
+
+import operator
+import os
+from pathlib import Path
+
+import pytest
+
+from restitution.errors import ProcessError
+from restitution.executor import open_executor, run_tasks
+from restitution.outputs import atomic_write, input_key, load_cached_row, store_cached_row
+
+
+def test_atomic_write_leaves_no_partial_file(tmp_path: Path) -> None:
+    target = tmp_path / "sub" / "a.csv"
+    atomic_write(target, lambda tmp: tmp.write_text("old"))
+
+    def broken(tmp: Path) -> None:
+        tmp.write_text("half")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write(target, broken)
+    assert target.read_text() == "old"
+    assert [p.name for p in target.parent.iterdir()] == ["a.csv"]  # no temporary left behind
+
+
+def test_input_key_changes_with_file_sidecar_and_settings(tmp_path: Path) -> None:
+    rec = tmp_path / "drop.avi"
+    rec.write_bytes(b"frames")
+    key = input_key(rec, {"fps": None})
+    assert input_key(rec, {"fps": None}) == key
+    assert input_key(rec, {"fps": 4000.0}) != key
+    (tmp_path / "drop.json").write_text('{"fps": 4000}')
+    with_sidecar = input_key(rec, {"fps": None})
+    assert with_sidecar != key
+    os.utime(rec, ns=(1, 1))
+    assert input_key(rec, {"fps": None}) != with_sidecar
+
+
+def test_cache_reuses_only_ok_rows_with_the_same_key(tmp_path: Path) -> None:
+    store_cached_row(tmp_path, "d1", "k1", {"video": "d1", "status": "ok", "e_n": 0.5, "x": float("nan")})
+    row = load_cached_row(tmp_path, "d1", "k1")
+    assert row is not None and row["e_n"] == 0.5 and row["x"] != row["x"]  # NaN survives
+    assert load_cached_row(tmp_path, "d1", "k2") is None
+    store_cached_row(tmp_path, "d2", "k1", {"video": "d2", "status": "error"})
+    assert load_cached_row(tmp_path, "d2", "k1") is None
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_local_executor_runs_every_task(jobs: int) -> None:
+    args = [(i, 3) for i in range(6)]
+    with open_executor(jobs=jobs) as executor:
+        results = dict(run_tasks(operator.mul, args, executor=executor))
+    assert results == {i: 3 * i for i in range(6)}
+
+
+def test_dask_cluster_runs_through_the_same_path() -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        with open_executor(scheduler=cluster.scheduler_address) as executor:
+            results = dict(run_tasks(operator.mul, [(i, 3) for i in range(6)], executor=executor))
+    assert results == {i: 3 * i for i in range(6)}
+
+
+def test_bad_executor_settings_are_clear() -> None:
+    with pytest.raises(ProcessError, match="--jobs must be at least 1"):
+        with open_executor(jobs=0):
+            pass

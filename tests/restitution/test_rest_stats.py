@@ -1,0 +1,58 @@
+"""Per-condition statistics: intervals against closed forms and coverage, grouping, outliers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from restitution.stats import bootstrap_mean_ci, outlier_mask, per_condition, wilson_interval
+
+
+def test_wilson_interval_matches_the_closed_form() -> None:
+    # reference values of the Wilson score interval (z = 1.96): 0/10 -> [0, 0.2775],
+    # 5/10 -> [0.2366, 0.7634], 50/50 -> [0.9287, 1]
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.27753), abs=1e-4)
+    assert wilson_interval(5, 10) == pytest.approx((0.23659, 0.76341), abs=1e-4)
+    assert wilson_interval(50, 50) == pytest.approx((0.92865, 1.0), abs=1e-4)
+    assert all(np.isnan(wilson_interval(0, 0)))
+
+
+def test_bootstrap_ci_covers_the_true_mean_at_about_95_percent() -> None:
+    rng = np.random.default_rng(3)
+    true_mean, hits, trials = 0.5, 0, 200
+    for _ in range(trials):
+        sample = rng.beta(5, 5, size=50)  # bounded, like e_n; mean 0.5
+        low, high = bootstrap_mean_ci(sample, n_resamples=500, seed=int(rng.integers(1 << 30)))
+        hits += low <= true_mean <= high
+    # 200 trials of a 95 % interval: binomial sd 1.5 %; the percentile bootstrap is known to
+    # undercover slightly at n = 50, so accept 90-99 %
+    assert 0.90 <= hits / trials <= 0.99
+
+
+def test_outliers_are_flagged_by_tukey_fences() -> None:
+    values = np.array([0.50, 0.51, 0.49, 0.50, 0.52, 0.48, 0.10])
+    assert outlier_mask(values).tolist() == [False] * 6 + [True]
+
+
+def test_per_condition_groups_counts_and_sticking() -> None:
+    drops = pd.DataFrame({
+        "video": [f"d{i}" for i in range(7)],
+        "status": ["ok"] * 6 + ["error"],
+        "e_n": [0.6, 0.62, 0.58, 0.0, 0.3, 0.32, np.nan],
+        "e_n_err": [0.01] * 7,
+        "stuck": [False, False, False, True, False, False, False],
+        "v_impact_m_s": [2.36] * 7,
+        "rupture_height_mm": [1.5, 1.6, 1.4, np.nan, 2.0, 2.1, np.nan],
+        "layer_thickness_mm": [0.1, 0.1, 0.1, 0.1, 0.5, 0.5, 0.5],
+    })
+    stats = per_condition(drops, ["layer_thickness_mm"]).set_index("layer_thickness_mm")
+    thin, thick = stats.loc[0.1], stats.loc[0.5]
+    assert (thin["n"], thin["n_ok"], thin["n_stuck"]) == (4, 4, 1)
+    assert (thick["n"], thick["n_ok"], thick["n_failed"]) == (3, 2, 1)
+    assert thin["e_n_mean"] == pytest.approx(np.mean([0.6, 0.62, 0.58, 0.0]))  # stuck counts as 0
+    assert thin["stuck_fraction"] == pytest.approx(0.25)
+    assert thin["stuck_ci_low"] < 0.25 < thin["stuck_ci_high"]
+    assert thin["rupture_height_mean_mm"] == pytest.approx(1.5)  # stuck drops have no rupture
+    assert thin["e_n_ci_low"] <= thin["e_n_mean"] <= thin["e_n_ci_high"]
+    assert thick["videos"] == "d4;d5;d6"
