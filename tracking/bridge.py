@@ -1,0 +1,236 @@
+"""Liquid-bridge neck between the granule and the film, and the time the bridge ruptures.
+
+Everything works on the background-normalised image (1 = empty scene, 0 = opaque) in the gap
+between the granule's lowest point and the film surface. Per row the bridge is the dark span
+under the granule:
+
+* its width is the distance between the outermost crossings of the half-deficit level (the
+  level halfway between the background and the row's darkest value), interpolated to a
+  fraction of a pixel. A liquid column acts as a cylindrical lens and may show a bright axis;
+  the outermost crossings are not moved by it.
+* its *deficit area* is the sum of (1 - normalised intensity) across the span, px. Blur spreads
+  a thin filament but keeps its deficit area, so the area, not a binary mask, decides whether
+  the bridge is still connected, and it measures necks too thin for two edges.
+
+Coordinates: ``row_px`` grows downward, ``col_px`` to the right, pixel centres at integers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+# Below this width the two edges of a neck blur into one dip and the half-deficit width stops
+# following the true width (optics blur sigma ~1 px spreads an edge over ~2.5 px); narrower
+# necks are measured from their deficit area.
+EDGE_WIDTH_MIN_PX = 3.0
+# Connected means: in every row of the gap the deficit area exceeds this many noise sigmas.
+CONNECTED_SIGMAS = 5.0
+# Deficit area of a row is summed over the dark span widened by this margin on each side (the
+# blurred tails of the edges), px.
+_SPAN_MARGIN_PX = 3
+
+
+@dataclass(frozen=True)
+class NeckMeasurement:
+    """The bridge in one frame.
+
+    Attributes
+    ----------
+    neck_px : float
+        Narrowest full width of the bridge, px (NaN when not connected).
+    neck_err_px : float
+        One-sigma uncertainty of ``neck_px``, px.
+    neck_row_px : float
+        Row of the narrowest section, px.
+    connected : bool
+        True while a continuous dark path joins granule and film.
+    min_area_px : float
+        Smallest per-row deficit area in the gap (the filament's "darkness"), px.
+    dark_deficit : float
+        Median darkest deficit of the rows at least ``EDGE_WIDTH_MIN_PX`` wide (the bridge's
+        opaque level, to convert the deficit area of a later thin neck to a width); NaN if none.
+    """
+
+    neck_px: float
+    neck_err_px: float
+    neck_row_px: float
+    connected: bool
+    min_area_px: float
+    dark_deficit: float
+
+
+def measure_neck(
+    norm: np.ndarray,
+    origin: tuple[float, float],
+    top_row_px: float,
+    bottom_row_px: float,
+    axis_col_px: float,
+    half_window_px: float,
+    noise: float,
+    opaque_deficit: float,
+) -> NeckMeasurement | None:
+    """Neck width, neck row and connectedness of the bridge in one frame.
+
+    Parameters
+    ----------
+    norm : ndarray, float32, (h, w)
+        Background-normalised region of interest.
+    origin : (float, float)
+        Frame row and column of ``norm[0, 0]``, px.
+    top_row_px, bottom_row_px : float
+        The gap to search: just below the granule's lowest point and just above the film
+        surface (meniscus excluded), px.
+    axis_col_px : float
+        Column of the bridge axis (the granule centre), px.
+    half_window_px : float
+        Half width of the column window searched around the axis, px.
+    noise : float
+        Noise of one normalised pixel (background noise / bright level).
+    opaque_deficit : float
+        Deficit (1 - normalised level) of the bridge's dark part, used to turn a thin neck's
+        deficit area into a width.
+
+    Returns
+    -------
+    NeckMeasurement or None
+        None when the gap is shorter than 2 rows (granule in or on the film).
+    """
+    r0 = int(math.ceil(top_row_px - origin[0]))
+    r1 = int(math.floor(bottom_row_px - origin[0]))
+    c0 = max(int(round(axis_col_px - half_window_px - origin[1])), 0)
+    c1 = min(int(round(axis_col_px + half_window_px - origin[1])) + 1, norm.shape[1])
+    r0, r1 = max(r0, 0), min(r1, norm.shape[0] - 1)
+    if r1 - r0 < 1 or c1 - c0 < 5:
+        return None
+    deficit = 1.0 - norm[r0: r1 + 1, c0:c1].astype(np.float64)
+    widths, areas, peaks, sigma_area = _row_widths_and_areas(deficit, noise)
+    wide = np.isfinite(widths) & (np.nan_to_num(widths) >= EDGE_WIDTH_MIN_PX)
+    dark = float(np.median(peaks[wide])) if wide.any() else math.nan
+    # Smooth the area over 3 rows: a row's noise must not break (or make) a connection.
+    kernel = np.ones(3) / 3.0
+    smooth = np.convolve(np.pad(areas, 1, mode="edge"), kernel, mode="valid")
+    i_min = int(np.argmin(smooth))
+    min_area = float(smooth[i_min])
+    connected = min_area > CONNECTED_SIGMAS * sigma_area / math.sqrt(3.0)
+    row = origin[0] + r0 + i_min
+    if not connected:
+        return NeckMeasurement(math.nan, math.nan, float(row), False, min_area, dark)
+    valid = np.isfinite(widths)
+    if valid.any():
+        i_edge = int(np.nanargmin(np.where(valid, widths, np.nan)))
+        if widths[i_edge] >= EDGE_WIDTH_MIN_PX:
+            # Two independent edge crossings, each good to ~noise / slope (slope ~0.4 / px).
+            return NeckMeasurement(float(widths[i_edge]), math.sqrt(2.0) * noise / 0.4,
+                                   float(origin[0] + r0 + i_edge), True, min_area, dark)
+    width = min_area / max(opaque_deficit, 0.05)
+    err = sigma_area / math.sqrt(3.0) / max(opaque_deficit, 0.05)
+    return NeckMeasurement(float(width), float(err), float(row), True, min_area, dark)
+
+
+def _row_widths_and_areas(
+    deficit: np.ndarray, noise: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Per row: half-deficit width (NaN if no clear dip), deficit area over the dark span and
+    darkest deficit; and the noise sigma of one row's area."""
+    n_rows, n_cols = deficit.shape
+    peak_col = np.argmax(deficit, axis=1)
+    peak = deficit[np.arange(n_rows), peak_col]
+    half = 0.5 * peak
+    above = deficit >= half[:, None]
+    left = np.argmax(above, axis=1)
+    right = n_cols - 1 - np.argmax(above[:, ::-1], axis=1)
+    idx = np.arange(n_rows)
+    # Sub-pixel crossings by linear interpolation with the outside neighbour.
+    ok = (left > 0) & (right < n_cols - 1) & (peak > 6.0 * noise)
+    lft = np.where(ok, left, 1)
+    rgt = np.where(ok, right, n_cols - 2)
+    d_in_l, d_out_l = deficit[idx, lft], deficit[idx, lft - 1]
+    d_in_r, d_out_r = deficit[idx, rgt], deficit[idx, rgt + 1]
+    x_left = lft - (d_in_l - half) / np.maximum(d_in_l - d_out_l, 1e-9)
+    x_right = rgt + (d_in_r - half) / np.maximum(d_in_r - d_out_r, 1e-9)
+    widths = np.where(ok, x_right - x_left, np.nan)
+    # Deficit area over the span widened by the blur margin (or around the peak if no span).
+    lo = np.clip(np.where(ok, left, peak_col) - _SPAN_MARGIN_PX, 0, n_cols - 1)
+    hi = np.clip(np.where(ok, right, peak_col) + _SPAN_MARGIN_PX, 0, n_cols - 1)
+    cums = np.concatenate([np.zeros((n_rows, 1)), np.cumsum(deficit, axis=1)], axis=1)
+    areas = cums[idx, hi + 1] - cums[idx, lo]
+    n_span = float(np.median(hi - lo + 1))
+    return widths, areas, peak, noise * math.sqrt(n_span)
+
+
+@dataclass(frozen=True)
+class RuptureEstimate:
+    """When the bridge ruptured.
+
+    Attributes
+    ----------
+    frame : int
+        First frame without a connected bridge.
+    t_s : float
+        Sub-frame rupture time, s.
+    t_err_s : float
+        One-sigma uncertainty of ``t_s``, s.
+    """
+
+    frame: int
+    t_s: float
+    t_err_s: float
+
+
+def find_rupture(
+    frames: np.ndarray, times_s: np.ndarray, neck_px: np.ndarray, connected: np.ndarray, *, persist: int = 2
+) -> RuptureEstimate | None:
+    """Rupture frame and sub-frame rupture time from the neck-thinning history.
+
+    Parameters
+    ----------
+    frames : ndarray of int
+        Analysed frame numbers (increasing).
+    times_s : ndarray
+        Their times, s.
+    neck_px : ndarray
+        Neck width per analysed frame, px (NaN where not connected or not searched).
+    connected : ndarray of bool
+        Whether a connected bridge was seen in each frame.
+    persist : int
+        Frames the bridge must stay broken (or to the end of the record) to count as ruptured;
+        a single noisy frame is not a rupture.
+
+    Returns
+    -------
+    RuptureEstimate or None
+        None if the bridge was never connected in two consecutive frames or never ruptured.
+
+    Notes
+    -----
+    The bridge ruptured between the last connected frame (time t0) and the first broken one
+    (t1). A straight line through the last three neck widths is extrapolated to zero width; if
+    that instant falls inside (t0, t1) it is the estimate, with the line's uncertainty. Otherwise
+    (the neck snapped at a finite width) the midpoint is used, with the standard deviation of a
+    uniform distribution over the interval, (t1 - t0) / sqrt(12).
+    """
+    conn = np.asarray(connected, bool)
+    for i in range(2, conn.size):
+        if not (conn[i - 1] and conn[i - 2]) or conn[i]:
+            continue
+        after = conn[i: i + persist]
+        if after.any():
+            continue
+        t0, t1 = float(times_s[i - 1]), float(times_s[i])
+        t_mid, err_mid = 0.5 * (t0 + t1), (t1 - t0) / math.sqrt(12.0)
+        hist = slice(max(i - 3, 0), i)
+        tt, ww = np.asarray(times_s[hist], float), np.asarray(neck_px[hist], float)
+        good = np.isfinite(ww)
+        if good.sum() >= 3 and np.ptp(ww[good]) > 0:
+            slope, icpt = np.polyfit(tt[good], ww[good], 1)
+            if slope < 0:
+                t_zero = -icpt / slope
+                if t0 < t_zero < t1:
+                    resid = ww[good] - (slope * tt[good] + icpt)
+                    err = max(float(np.sqrt(np.sum(resid**2))) / abs(slope), 0.1 * (t1 - t0))
+                    return RuptureEstimate(int(frames[i]), float(t_zero), min(err, err_mid))
+        return RuptureEstimate(int(frames[i]), t_mid, err_mid)
+    return None

@@ -1,0 +1,334 @@
+"""Sub-pixel centre and radius of the granule from edge points on its visible arc.
+
+The granule is an opaque disc, dark against the backlight. On the background-normalised image
+(1 = empty scene, 0 = opaque) its outline is where the profile crosses the half level. Edge points
+are found along rays cast from a predicted centre, only where the arc is visible (not below the
+film surface, not in the bridge attachment, not cut by the frame border); a Taubin algebraic fit
+seeds a geometric (orthogonal-distance) fit with robust weights.
+
+Coordinates: ``row_px`` grows downward, ``col_px`` to the right; the centre of pixel (0, 0) is at
+row 0.0, col 0.0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+# A fit is "lost" below this many edge points: a circle has 3 unknowns and the robust weights
+# need redundancy to find outliers.
+MIN_EDGE_POINTS = 12
+
+
+@dataclass(frozen=True)
+class CircleFit:
+    """One frame's granule outline.
+
+    Attributes
+    ----------
+    row_px, col_px : float
+        Centre, px.
+    radius_px : float
+        Radius, px.
+    row_err_px, col_err_px, radius_err_px : float
+        One-sigma uncertainties from the fit residuals and the point geometry, px.
+    n_edge_points : int
+        Edge points that carried weight in the final fit.
+    rms_px : float
+        Robust RMS distance of the edge points from the circle, px.
+    arc_fraction : float
+        Fraction of the rays that gave a usable edge point (1 = the whole outline).
+    """
+
+    row_px: float
+    col_px: float
+    radius_px: float
+    row_err_px: float
+    col_err_px: float
+    radius_err_px: float
+    n_edge_points: int
+    rms_px: float
+    arc_fraction: float
+
+
+@dataclass(frozen=True)
+class RayGrid:
+    """Unit directions of the rays and the radial sample offsets along them.
+
+    Attributes
+    ----------
+    angles : ndarray, (n_rays,)
+        Ray angles, rad, measured from straight down (+row) towards +col.
+    offsets_px : ndarray, (n_samples,)
+        Radial offsets of the samples from the predicted radius, px.
+    d_row, d_col : ndarray, (n_rays,)
+        Row and column components of the unit ray directions.
+    from_down_rad : ndarray, (n_rays,)
+        Angle of each ray from straight down, in [0, pi], rad.
+    """
+
+    angles: np.ndarray
+    offsets_px: np.ndarray
+    d_row: np.ndarray
+    d_col: np.ndarray
+    from_down_rad: np.ndarray
+
+    @classmethod
+    def make(cls, n_rays: int, half_width_px: float, step_px: float = 0.5) -> "RayGrid":
+        """Rays evenly spaced in angle (the first half a step off straight down) and samples
+        every ``step_px`` over +-``half_width_px`` around the predicted radius."""
+        angles = (np.arange(n_rays) + 0.5) * (2.0 * np.pi / n_rays)
+        n_half = int(np.ceil(half_width_px / step_px))
+        from_down = np.abs(np.angle(np.exp(1j * angles)))
+        return cls(angles, np.arange(-n_half, n_half + 1) * step_px, np.cos(angles), np.sin(angles), from_down)
+
+
+def edge_points(
+    norm: np.ndarray,
+    origin: tuple[float, float],
+    centre: tuple[float, float],
+    radius_px: float,
+    grid: RayGrid,
+    *,
+    max_row_px: float = np.inf,
+    excluded_half_angle_rad: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Half-level crossings of the outline along rays from a predicted centre.
+
+    Parameters
+    ----------
+    norm : ndarray, float32, (h, w)
+        Background-normalised region of interest (1 = empty scene, 0 = opaque).
+    origin : (float, float)
+        Row and column of ``norm[0, 0]`` in the frame, px.
+    centre : (float, float)
+        Predicted centre (row, col) in frame coordinates, px.
+    radius_px : float
+        Predicted radius, px.
+    grid : RayGrid
+        Ray directions and radial samples.
+    max_row_px : float
+        Edge points at or below this row (film surface minus a margin) are excluded.
+    excluded_half_angle_rad : float
+        Rays within this angle of straight down are skipped (the bridge attachment).
+
+    Returns
+    -------
+    rows, cols : ndarray
+        Edge points in frame coordinates, px.
+    n_rays_tried : int
+        Rays that were not excluded up front (the denominator of the arc fraction).
+    """
+    d_row, d_col = grid.d_row, grid.d_col
+    if excluded_half_angle_rad > 0:
+        keep = grid.from_down_rad >= excluded_half_angle_rad
+        d_row, d_col = d_row[keep], d_col[keep]
+    radii = radius_px + grid.offsets_px
+    h, w = norm.shape
+    map_row = ((centre[0] - origin[0]) + d_row[:, None] * radii[None, :]).astype(np.float32)
+    map_col = ((centre[1] - origin[1]) + d_col[:, None] * radii[None, :]).astype(np.float32)
+    # A ray is a straight segment: it lies in the region iff both its ends do.
+    ends_r, ends_c = map_row[:, [0, -1]], map_col[:, [0, -1]]
+    inside = ((ends_r >= 0) & (ends_r <= h - 1) & (ends_c >= 0) & (ends_c <= w - 1)).all(axis=1)
+    prof = cv2.remap(norm, map_col, map_row, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    # The edge of a disc of uniform darkness under any symmetric blur is where the profile
+    # crosses halfway between the disc's level and the background's; both are taken from the
+    # ends of the rays (medians, so rays into the bridge or film do not move them).
+    level = 0.5 * (fast_median(prof[:, :2].ravel()) + fast_median(prof[:, -2:].ravel()))
+    # Outermost crossing from dark to bright: the last sample below the level on each ray. A
+    # bright specular core lies further in and cannot create it.
+    below = prof < level
+    n_s = below.shape[1]
+    last_dark = n_s - 1 - np.argmax(below[:, ::-1], axis=1)
+    idx = np.nonzero(inside & below[:, 0] & (last_dark < n_s - 1))[0]
+    k = last_dark[idx]
+    p0 = prof[idx, k]
+    p1 = prof[idx, k + 1]
+    frac = (level - p0) / np.maximum(p1 - p0, 1e-6)
+    r_edge = radii[k] + frac * (radii[1] - radii[0])
+    rows = centre[0] + d_row[idx] * r_edge
+    cols = centre[1] + d_col[idx] * r_edge
+    above_surface = rows < max_row_px
+    return rows[above_surface], cols[above_surface], int(d_row.size)
+
+
+def fast_median(values: np.ndarray) -> float:
+    """Median of a small 1-D array (the upper median for an even count); much cheaper per call
+    than :func:`numpy.median` for the few hundred values of one frame."""
+    ordered = np.sort(values)
+    return float(ordered[ordered.size // 2])
+
+
+def taubin_circle(rows: np.ndarray, cols: np.ndarray) -> tuple[float, float, float]:
+    """Algebraic circle fit of Taubin (1991), unbiased on partial arcs unlike Kasa's.
+
+    Parameters
+    ----------
+    rows, cols : ndarray
+        Points on (or near) the circle, px.
+
+    Returns
+    -------
+    (row, col, radius) : tuple of float
+        Centre and radius, px.
+
+    Notes
+    -----
+    Newton's method on Taubin's characteristic polynomial, started at 0 (Chernov's TaubinNewton),
+    on coordinates centred at the points' mean.
+    """
+    mr, mc = rows.mean(), cols.mean()
+    x, y = cols - mc, rows - mr
+    z = x * x + y * y
+    mxx, myy, mxy = (x * x).mean(), (y * y).mean(), (x * y).mean()
+    mxz, myz, mzz = (x * z).mean(), (y * z).mean(), (z * z).mean()
+    mz = mxx + myy
+    cov_xy = mxx * myy - mxy * mxy
+    a3 = 4.0 * mz
+    a2 = -3.0 * mz * mz - mzz
+    a1 = mzz * mz + 4.0 * cov_xy * mz - mxz * mxz - myz * myz - mz * mz * mz
+    a0 = mxz * mxz * myy + myz * myz * mxx - mzz * cov_xy - 2.0 * mxz * myz * mxy + mz * mz * cov_xy
+    xn, yn = 0.0, np.inf
+    for _ in range(20):
+        y_old = yn
+        yn = a0 + xn * (a1 + xn * (a2 + xn * a3))
+        if abs(yn) > abs(y_old):
+            xn = 0.0
+            break
+        x_old = xn
+        xn = x_old - yn / (a1 + xn * (2.0 * a2 + 3.0 * xn * a3))
+        if xn != 0.0 and abs((xn - x_old) / xn) < 1e-12:
+            break
+    det = xn * xn - xn * mz + cov_xy
+    cx = (mxz * (myy - xn) - myz * mxy) / det / 2.0
+    cy = (myz * (mxx - xn) - mxz * mxy) / det / 2.0
+    return float(cy + mr), float(cx + mc), float(np.sqrt(cx * cx + cy * cy + mz))
+
+
+def refine_circle(
+    rows: np.ndarray, cols: np.ndarray, seed: tuple[float, float, float], *, n_iter: int = 6
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Geometric circle fit: minimise the orthogonal distances with Tukey biweights.
+
+    Parameters
+    ----------
+    rows, cols : ndarray
+        Edge points, px.
+    seed : (row, col, radius)
+        Starting circle (the Taubin fit), px.
+    n_iter : int
+        Gauss-Newton iterations (converges in 2-3 from a Taubin seed).
+
+    Returns
+    -------
+    params : ndarray, (3,)
+        Centre row, centre col, radius, px.
+    cov : ndarray, (3, 3)
+        Covariance of ``params``, px^2 (residual variance times the inverse normal matrix).
+    weights : ndarray
+        Final robust weight of every point (0 = rejected as an outlier).
+    rms : float
+        Weighted RMS residual, px.
+    """
+    p = np.array(seed, dtype=float)
+    jac = np.empty((rows.size, 3))
+    jac[:, 2] = -1.0
+    for it in range(n_iter):
+        dr, dc = rows - p[0], cols - p[1]
+        dist = np.sqrt(dr * dr + dc * dc) + 1e-12
+        resid = dist - p[2]
+        # Tukey biweight with c = 4.685 robust sigmas; the 0.05 px floor keeps noise-free
+        # synthetic edges from rejecting everything.
+        scale = max(1.4826 * fast_median(np.abs(resid)), 0.05)
+        u = resid * (1.0 / (4.685 * scale))
+        w = np.clip(1.0 - u * u, 0.0, None) ** 2
+        np.divide(-dr, dist, out=jac[:, 0])
+        np.divide(-dc, dist, out=jac[:, 1])
+        jw = jac * w[:, None]
+        normal = jac.T @ jw
+        step = np.linalg.solve(normal, -(jw.T @ resid))
+        p += step
+        if np.abs(step).max() < 1e-4 or it == n_iter - 1:
+            break
+    # Covariance at the last linearisation (the final step is below 1e-4 px).
+    dof = max(float(w.sum()) - 3.0, 1.0)
+    var = float((w * resid * resid).sum()) / dof
+    cov = np.linalg.inv(normal) * var
+    return p, cov, w, float(np.sqrt(var))
+
+
+def fit_granule(
+    norm: np.ndarray,
+    origin: tuple[float, float],
+    centre: tuple[float, float],
+    radius_px: float,
+    grid: RayGrid,
+    *,
+    max_row_px: float = np.inf,
+    excluded_half_angle_rad: float = 0.0,
+) -> CircleFit | None:
+    """Centre and radius of the granule in one region of interest.
+
+    Parameters are those of :func:`edge_points`.
+
+    Returns
+    -------
+    CircleFit or None
+        None when fewer than ``MIN_EDGE_POINTS`` edge points are found or the fit diverges.
+    """
+    rows, cols, n_tried = edge_points(
+        norm, origin, centre, radius_px, grid, max_row_px=max_row_px,
+        excluded_half_angle_rad=excluded_half_angle_rad,
+    )
+    if rows.size < MIN_EDGE_POINTS:
+        return None
+    try:
+        seed = taubin_circle(rows, cols)
+        params, cov, weights, rms = refine_circle(rows, cols, seed)
+    except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError):
+        return None
+    if not np.all(np.isfinite(params)) or not (0.5 * radius_px < params[2] < 2.0 * radius_px):
+        return None
+    errs = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    n_used = int((weights > 0).sum())
+    return CircleFit(
+        float(params[0]), float(params[1]), float(params[2]), float(errs[0]), float(errs[1]),
+        float(errs[2]), n_used, rms, n_used / max(grid.angles.size, 1),
+    )
+
+
+def coarse_find(norm: np.ndarray, *, max_row_px: float, stride: int = 4) -> tuple[float, float, float] | None:
+    """Rough centre and radius of the largest dark blob above ``max_row_px``.
+
+    Parameters
+    ----------
+    norm : ndarray, (rows, cols)
+        Background-normalised full frame.
+    max_row_px : float
+        Only rows above this (the film surface) are searched, px.
+    stride : int
+        Sub-sampling step; the result is good to about one ``stride``.
+
+    Returns
+    -------
+    (row, col, radius) or None
+        From the blob's bounding box (a bright specular core does not move it), px; None if no
+        blob of at least 3 x 3 sub-sampled pixels is found.
+    """
+    limit = int(max(min(max_row_px, norm.shape[0]), 0))
+    small = norm[:limit:stride, ::stride]
+    mask = (small < 0.5).astype(np.uint8)
+    n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if n < 2:
+        return None
+    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    x0, y0, bw, bh, area = stats[best]
+    if bw < 3 or bh < 3:
+        return None
+    radius = 0.5 * stride * bw
+    col = stride * (x0 + 0.5 * (bw - 1))
+    # A blob cut by the search limit (the surface) is taller than its visible part.
+    row = stride * (y0 + 0.5 * (bh - 1)) if bh >= 0.8 * bw else stride * y0 + radius
+    return float(row), float(col), float(radius)

@@ -1,0 +1,283 @@
+"""The static scene of a side-view recording: background, wall line and film-surface line.
+
+Coordinates: ``row_px`` grows downward (the wall is at the bottom of a frame), ``col_px`` to the
+right; the centre of pixel (0, 0) is at row 0.0, col 0.0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+# Illumination may flicker from frame to frame (100 Hz lamps): every frame is scaled by a gain
+# measured on its bright pixels. The 75th percentile is background in any sensible scene: the
+# granule covers a few per cent of a frame and the wall band sits at the bottom.
+_GAIN_PERCENTILE = 75.0
+
+
+@dataclass(frozen=True)
+class Background:
+    """Per-pixel image of the empty scene.
+
+    Attributes
+    ----------
+    image : ndarray, float32, (rows, cols)
+        Grey level of the empty scene at unit gain (camera units).
+    noise : float
+        Temporal noise of one pixel in the bright background, camera units (robust estimate).
+    n_samples : int
+        Number of frames the model was built from.
+    """
+
+    image: np.ndarray
+    noise: float
+    n_samples: int
+
+    @property
+    def bright_level(self) -> float:
+        """Typical grey level of the lit background, camera units."""
+        return float(np.percentile(self.image[:: 4, :: 4], _GAIN_PERCENTILE))
+
+
+@dataclass(frozen=True)
+class SceneLines:
+    """Wall line and film-surface line, each a straight line row = row_px + slope * (col - col_ref).
+
+    Attributes
+    ----------
+    wall_row_px : float
+        Row of the wall's top edge at ``col_ref_px`` (the image's middle column), px.
+    surface_row_px : float
+        Row of the liquid surface at ``col_ref_px``, px; equal to ``wall_row_px`` for a dry wall.
+    tilt_rad : float
+        Angle of both lines against the image rows, rad (positive: the line descends to the right).
+    col_ref_px : float
+        Column at which the rows are given, px.
+    dry : bool
+        True when no film band was found above the wall.
+    wall_scatter_px, surface_scatter_px : float
+        RMS distance of the per-column edge points from their fitted line, px.
+    """
+
+    wall_row_px: float
+    surface_row_px: float
+    tilt_rad: float
+    col_ref_px: float
+    dry: bool
+    wall_scatter_px: float
+    surface_scatter_px: float
+
+    def surface_row_at(self, col_px: float) -> float:
+        """Row of the film surface (the wall if dry) at column ``col_px``, px."""
+        return self.surface_row_px + np.tan(self.tilt_rad) * (col_px - self.col_ref_px)
+
+    def wall_row_at(self, col_px: float) -> float:
+        """Row of the wall's top edge at column ``col_px``, px."""
+        return self.wall_row_px + np.tan(self.tilt_rad) * (col_px - self.col_ref_px)
+
+
+def frame_gain(frame: np.ndarray, background: np.ndarray) -> float:
+    """Illumination gain of one frame against the background (1.0 = same lamp brightness).
+
+    Parameters
+    ----------
+    frame, background : ndarray, (rows, cols)
+        Frame and background in camera units (a region of interest of both works too).
+
+    Returns
+    -------
+    float
+        Ratio of the frames' bright levels (their 75th percentiles on a 4-px grid).
+    """
+    ref = float(np.percentile(background[::4, ::4], _GAIN_PERCENTILE))
+    cur = float(np.percentile(frame[::4, ::4], _GAIN_PERCENTILE))
+    return cur / ref if ref > 0 else 1.0
+
+
+def estimate_background(frames: np.ndarray) -> Background:
+    """Background of the empty scene from frames spread over the recording.
+
+    A granule is dark on a bright background and moves, so at every pixel the brightest samples
+    show the empty scene. The model is, per pixel, the mean of the gain-corrected samples that lie
+    within a noise band below that pixel's maximum. It therefore survives a granule that sticks
+    to the wall for most of the recording: one granule-free sample (the granule came from above)
+    is enough.
+
+    Parameters
+    ----------
+    frames : ndarray, (n, rows, cols)
+        Frames sampled evenly over the recording (16-32 are plenty), camera units.
+
+    Returns
+    -------
+    Background
+
+    Raises
+    ------
+    ValueError
+        If fewer than 2 frames are given or they are not a 3-D stack.
+    """
+    stack = np.asarray(frames, dtype=np.float32)
+    if stack.ndim != 3 or stack.shape[0] < 2:
+        raise ValueError(f"estimate_background needs a (n >= 2, rows, cols) stack, got shape {stack.shape}")
+    levels = np.percentile(stack[:, ::4, ::4].reshape(stack.shape[0], -1), _GAIN_PERCENTILE, axis=1)
+    gains = levels / np.median(levels)
+    stack /= gains[:, None, None].astype(np.float32)
+    top = stack.max(axis=0)
+    noise = _temporal_noise(stack)
+    # Samples within 4 sigma (and 2 % of the level, for shot noise at bright pixels) of the
+    # maximum are empty-scene samples; darker ones are covered by the granule or its shadow.
+    band = np.maximum(4.0 * noise, 0.02 * top)
+    keep = stack >= (top - band)[None]
+    image = np.where(keep, stack, 0.0).sum(axis=0) / np.maximum(keep.sum(axis=0), 1)
+    return Background(_fill_never_uncovered(image.astype(np.float32)), noise, stack.shape[0])
+
+
+def _fill_never_uncovered(image: np.ndarray, *, min_area_px: int = 50) -> np.ndarray:
+    """Fill dark islands of the background that no sample showed uncovered.
+
+    When the granule covers some pixels in every sampled frame (a short clip, or a slow granule),
+    those pixels stay dark in the model. Such an island is dark (below half the bright level),
+    larger than a dust speck (``min_area_px``) and, unlike the wall, does not reach the bottom
+    row; it is filled from its surroundings (Telea inpainting).
+    """
+    dark = (image < 0.5 * np.percentile(image[::4, ::4], _GAIN_PERCENTILE)).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
+    bottom = set(np.unique(labels[-1]).tolist())
+    islands = [k for k in range(1, n) if k not in bottom and stats[k, cv2.CC_STAT_AREA] >= min_area_px]
+    if not islands:
+        return image
+    mask = np.isin(labels, islands).astype(np.uint8)
+    mask = cv2.dilate(mask, np.ones((5, 5), np.uint8))
+    return cv2.inpaint(image, mask, 5, cv2.INPAINT_TELEA)
+
+
+def _temporal_noise(stack: np.ndarray) -> float:
+    """Robust per-pixel temporal noise in the bright part of a gain-corrected stack, camera units."""
+    sub = stack[:, ::8, ::8]
+    diffs = np.abs(np.diff(sub, axis=0))
+    bright = sub[:-1] > 0.5 * np.percentile(sub, _GAIN_PERCENTILE)
+    steady = diffs[bright]
+    if steady.size == 0:
+        return 1.0
+    # The median absolute difference of two independent samples is 0.954 sigma (Gaussian).
+    return max(float(np.median(steady)) / 0.954, 1e-3)
+
+
+def find_scene_lines(background: Background, *, min_step: float = 0.08) -> SceneLines:
+    """Wall line and film-surface line from the background, with sub-pixel rows and tilt.
+
+    Seen from the side against a backlight, the scene is bright above the liquid, grey in the
+    film band and dark in the wall. The column-median profile of the normalised background gives
+    the steps (where the intensity falls by more than ``min_step`` of the bright level within a
+    few rows); the lowest is the wall's top edge, the next one above it the film surface. Each is
+    then located per column at the level halfway between the plateaus on either side and fitted
+    with a straight line (outliers rejected), which gives the sub-pixel row and the tilt.
+
+    Parameters
+    ----------
+    background : Background
+        Empty-scene model from :func:`estimate_background`.
+    min_step : float
+        Smallest fall of the normalised intensity that counts as an edge (fraction of the bright
+        level); a film band whose contrast to the air is smaller is not seen and the wall is dry.
+
+    Returns
+    -------
+    SceneLines
+
+    Raises
+    ------
+    tracking.errors.TrackFailure
+        If no dark wall band is found in the lower three quarters of the frame.
+    """
+    from tracking.errors import TrackFailure
+
+    img = background.image / max(background.bright_level, 1e-6)
+    rows, cols = img.shape
+    col_ref = (cols - 1) / 2.0
+    profile = np.median(img, axis=1)
+    steps = _profile_steps(profile, min_step)
+    if not steps:
+        raise TrackFailure(
+            "no wall found: no row in the lower three quarters of the background is darker than the "
+            f"rows above it by {min_step:.0%} of the bright level; is the wall at the bottom of the frame?"
+        )
+    wall_step = steps[-1]
+    wall_level = float(np.median(profile[min(wall_step + 3, rows - 1):]))
+    film_step = steps[-2] if len(steps) > 1 else None
+    top_of_band = film_step + 1 if film_step is not None else 0
+    band = profile[max(top_of_band, wall_step - 40): max(wall_step - 2, top_of_band + 1)]
+    above_level = float(np.median(band)) if band.size else float(profile[max(wall_step - 3, 0)])
+    wall = _fit_line(*_step_rows(img, wall_level, above_level, wall_step), col_ref)
+    if wall is None:
+        raise TrackFailure("no wall found: the wall's top edge could not be located in enough columns")
+    wall_row, slope, wall_scatter = wall
+    tilt = float(np.arctan(slope))
+    if film_step is None:
+        return SceneLines(wall_row, wall_row, tilt, col_ref, True, wall_scatter, wall_scatter)
+    air_level = float(np.median(profile[max(film_step - 12, 0): max(film_step - 3, 1)]))
+    surface = _fit_line(*_step_rows(img, above_level, air_level, film_step), col_ref)
+    if surface is None:
+        return SceneLines(wall_row, wall_row, tilt, col_ref, True, wall_scatter, wall_scatter)
+    return SceneLines(wall_row, surface[0], tilt, col_ref, False, wall_scatter, surface[2])
+
+
+def _profile_steps(profile: np.ndarray, min_step: float) -> list[int]:
+    """Rows (top-down order) just above each downward intensity step of at least ``min_step``
+    in the lower three quarters of a row profile; steps closer than 3 rows merge."""
+    from scipy.ndimage import gaussian_filter1d
+
+    d = np.diff(gaussian_filter1d(profile.astype(float), 1.0))
+    rows = profile.size
+    steps: list[int] = []
+    for i in range(rows // 4, rows - 1):
+        lo, hi = max(i - 3, 0), min(i + 4, rows - 1)
+        if d[i] < 0 and d[i] == d[lo:hi].min() and d[lo:hi].sum() < -min_step:
+            if steps and i - steps[-1] < 3:
+                continue
+            steps.append(i)
+    return steps
+
+
+def _step_rows(img: np.ndarray, low: float, high: float, near_row: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per column, the sub-pixel row near ``near_row`` where the image, walking up, rises through
+    the level halfway between ``low`` (below the edge) and ``high`` (above it).
+
+    Returns the columns and the rows of the crossings, px.
+    """
+    level = 0.5 * (low + high)
+    lo = max(near_row - 6, 0)
+    window = img[lo: near_row + 8]
+    rows = window.shape[0]
+    flipped = (window >= level)[::-1]
+    first = np.argmax(flipped, axis=0)  # first bright row counted from the window's bottom
+    found = flipped[first, np.arange(img.shape[1])]
+    r_bright = rows - 1 - first  # window row of the first bright pixel above the dark run
+    r_dark = r_bright + 1
+    ok = found & (first > 0) & (r_dark < rows)
+    c = np.nonzero(ok)[0]
+    r_bright, r_dark = r_bright + lo, r_dark + lo
+    v_bright = img[r_bright[c], c]
+    v_dark = img[r_dark[c], c]
+    frac = (v_bright - level) / np.maximum(v_bright - v_dark, 1e-6)
+    return c.astype(float), r_bright[c] + np.clip(frac, 0.0, 1.0)
+
+
+def _fit_line(cols: np.ndarray, rows: np.ndarray, mid: float) -> tuple[float, float, float] | None:
+    """Robust straight line row = a + b (col - mid); returns (a, b, rms) or None if too few points."""
+    if cols.size < 8:
+        return None
+    keep = np.ones(cols.size, bool)
+    for _ in range(4):
+        b, a = np.polyfit(cols[keep] - mid, rows[keep], 1)
+        resid = rows - (a + b * (cols - mid))
+        scale = 1.4826 * np.median(np.abs(resid[keep])) + 0.05
+        new_keep = np.abs(resid) < 3.0 * scale
+        if new_keep.sum() < 8 or np.array_equal(new_keep, keep):
+            break
+        keep = new_keep
+    rms = float(np.sqrt(np.mean(resid[keep] ** 2)))
+    return float(a), float(b), rms

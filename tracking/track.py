@@ -1,0 +1,411 @@
+"""The frame loop: one recording in, one per-frame Track table and a TrackMeta record out.
+
+Only what the scene needs is done: a background model from a few frames spread over the
+recording, one coarse search for the granule, then per frame only a region of interest around
+the predicted position; the bridge is searched only once the granule has left the film of a wet
+wall; the loop stops when the granule leaves the view, comes to rest, or long enough after the
+bridge ruptured (or, on a dry wall, after it left the wall). Frames are read by index, so a
+reader with random access never decodes the frames that are skipped.
+
+Coordinates: ``row_px`` grows downward (the wall is at the bottom), ``col_px`` to the right; the
+centre of pixel (0, 0) is at row 0.0, col 0.0. Times: ``t_s`` = frame / fps (or the reader's
+per-frame timestamps), 0 at frame 0.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from tracking._validate import FrameAccess, check_fraction, check_positive, frame_access
+from tracking.bridge import NeckMeasurement, find_rupture, measure_neck
+from tracking.errors import TrackFailure
+from tracking.granule import CircleFit, RayGrid, coarse_find, fast_median, fit_granule
+from tracking.scene import SceneLines, estimate_background, find_scene_lines
+
+#: Columns of the Track table, in order (units in the names; see :func:`track_recording`).
+TRACK_COLUMNS = (
+    "frame", "t_s", "row_px", "col_px", "radius_px", "row_err_px", "col_err_px", "radius_err_px",
+    "n_edge_points", "neck_px", "neck_err_px", "neck_row_px", "bridge", "in_film", "touching_wall",
+    "quality",
+)
+
+
+@dataclass(frozen=True)
+class TrackSettings:
+    """Knobs of the tracker; the defaults suit the lab's 4000 fps, ~70 px granule recordings.
+
+    Attributes
+    ----------
+    n_rays : int
+        Rays cast from the predicted centre to find edge points.
+    edge_search_px : float
+        Half length of the radial search window around the predicted radius, px; must exceed the
+        prediction error plus the edge's blur.
+    background_frames : int
+        Frames, spread over the recording, that build the background model.
+    min_partial_arc : float
+        A fit from less than this fraction of the rays is flagged "partial".
+    bridge_exclusion_rad : float
+        After the granule has entered the film, edge points within this angle of straight down
+        (the bridge attachment and its meniscus) are not used, rad.
+    film_margin_px : float
+        Edge points closer than this to the film surface are not used (meniscus, mirror image),
+        px; in the film the margin grows by 20 % of the radius (the liquid climbing the granule).
+    frames_after_rupture : int
+        Frames still analysed after the bridge ruptured (for the rebound fit).
+    frames_after_release : int
+        On a dry wall, frames still analysed after the granule left the wall.
+    rest_frames : int
+        The loop stops after the granule moved less than ``rest_speed_px`` per frame for this
+        many frames after reaching the film or wall (it sticks).
+    rest_speed_px : float
+        Speed below which the granule counts as at rest, px per frame.
+    max_lost_frames : int
+        The loop stops after this many consecutive frames without a granule (left the view).
+    """
+
+    n_rays: int = 96
+    edge_search_px: float = 7.0
+    background_frames: int = 24
+    min_partial_arc: float = 0.5
+    bridge_exclusion_rad: float = 0.8
+    film_margin_px: float = 3.0
+    frames_after_rupture: int = 40
+    frames_after_release: int = 40
+    rest_frames: int = 20
+    rest_speed_px: float = 0.05
+    max_lost_frames: int = 3
+
+    def __post_init__(self) -> None:
+        for name in ("edge_search_px", "bridge_exclusion_rad", "film_margin_px", "rest_speed_px"):
+            check_positive(getattr(self, name), name)
+        check_fraction(self.min_partial_arc, "min_partial_arc")
+        for name in ("n_rays", "background_frames", "frames_after_rupture", "frames_after_release",
+                     "rest_frames", "max_lost_frames"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"TrackSettings.{name} must be a positive integer, got {value!r}")
+        if self.n_rays < 16:
+            raise ValueError(f"TrackSettings.n_rays must be at least 16, got {self.n_rays}")
+
+
+@dataclass(frozen=True)
+class TrackMeta:
+    """What the tracker found about the recording as a whole (pixels and seconds).
+
+    Attributes
+    ----------
+    wall_row_px : float
+        Row of the wall's top edge at the middle column, px.
+    surface_row_px : float
+        Row of the film surface at the middle column, px (``== wall_row_px`` for a dry wall).
+    tilt_rad : float
+        Tilt of the wall and surface lines against the image rows, rad.
+    dry : bool
+        No film band was found (or none was expected).
+    rupture_frame : int or None
+        First frame without a connected bridge; None if no rupture was seen.
+    rupture_t_s, rupture_t_err_s : float
+        Sub-frame rupture time and its one-sigma uncertainty, s (NaN if no rupture).
+    radius_free_px, radius_free_err_px : float
+        Granule radius over the free-fall frames (before the film) and the standard error of
+        that mean, px; ``granule diameter / (2 * radius_free_px)`` calibrates the scale.
+    n_frames : int
+        Frames in the recording.
+    n_decoded : int
+        Frames the tracker read (background samples included).
+    elapsed_s : float
+        Wall-clock time of :func:`track_recording`, s.
+    """
+
+    wall_row_px: float
+    surface_row_px: float
+    tilt_rad: float
+    dry: bool
+    rupture_frame: int | None
+    rupture_t_s: float
+    rupture_t_err_s: float
+    radius_free_px: float
+    radius_free_err_px: float
+    n_frames: int
+    n_decoded: int
+    elapsed_s: float
+
+
+class _Loop:
+    """Mutable state of one pass over the frames (prediction, phase, stop conditions)."""
+
+    def __init__(self, access: FrameAccess, settings: TrackSettings, lines: SceneLines,
+                 inv_background: np.ndarray, noise_norm: float, bridge_wanted: bool) -> None:
+        self.access, self.settings, self.lines = access, settings, lines
+        self.inv_bg = inv_background
+        self.noise_norm = noise_norm
+        self.bridge_wanted = bridge_wanted
+        self.grid = RayGrid.make(settings.n_rays, settings.edge_search_px)
+        rows, cols = access.shape
+        step = 16
+        self.ref_rows, self.ref_cols = np.mgrid[step // 2: rows: step, step // 2: cols: step].reshape(2, -1)
+        bright = inv_background[self.ref_rows, self.ref_cols] < 2.0 * float(np.median(inv_background))
+        self.ref_rows, self.ref_cols = self.ref_rows[bright], self.ref_cols[bright]
+        self.inv_ref = inv_background[self.ref_rows, self.ref_cols]
+        self.history: list[tuple[int, float, float, float]] = []  # (frame, row, col, radius)
+        self.entered_film = False
+        self.left_wall_frame: int | None = None
+        self.touched_wall = False
+        self.rupture_seen_frame: int | None = None
+        self.bridge_seen = 0
+        self.broken_run = 0
+        self.rest_run = 0
+        self.lost_run = 0
+        self.dark_deficit = 0.8
+        self.n_decoded = 0
+
+    # -- per frame ------------------------------------------------------------------------
+    def normalised(self, frame: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """Background-normalised ROI, flicker removed (gain from a sparse grid of bright pixels)."""
+        gain = fast_median(frame[self.ref_rows, self.ref_cols] * self.inv_ref)
+        roi = frame[r0:r1, c0:c1].astype(np.float32)
+        roi *= self.inv_bg[r0:r1, c0:c1]
+        roi *= np.float32(1.0 / max(gain, 1e-6))
+        return roi
+
+    def predict(self) -> tuple[float, float, float] | None:
+        if not self.history:
+            return None
+        f1, r1, c1, rad = self.history[-1]
+        if len(self.history) == 1:
+            return r1, c1, rad
+        f0, r0, c0, _ = self.history[-2]
+        if f1 - f0 == 0:
+            return r1, c1, rad
+        k = 1.0 / (f1 - f0)
+        return r1 + (r1 - r0) * k, c1 + (c1 - c0) * k, rad
+
+    def fit(self, frame: np.ndarray, guess: tuple[float, float, float] | None) -> tuple[CircleFit | None, Any]:
+        rows, cols = self.access.shape
+        s = self.settings
+        if guess is None:
+            guess = self.coarse(frame)
+            if guess is None:
+                return None, None
+        row, col, rad = guess
+        surface = self.lines.surface_row_at(col)
+        margin = s.film_margin_px + (0.2 * rad if self.entered_film else 0.0)
+        reach = rad + s.edge_search_px + 2.0
+        bottom = surface + 3.0 if self.bridge_active() else row + reach
+        r0, r1 = max(int(row - reach), 0), min(int(math.ceil(max(bottom, row + reach))) + 1, rows)
+        c0, c1 = max(int(col - reach), 0), min(int(math.ceil(col + reach)) + 1, cols)
+        if r1 - r0 < 8 or c1 - c0 < 8:
+            return None, None
+        norm = self.normalised(frame, r0, r1, c0, c1)
+        excl = s.bridge_exclusion_rad if self.entered_film else 0.0
+        fit = fit_granule(norm, (float(r0), float(c0)), (row, col), rad, self.grid,
+                          max_row_px=surface - margin, excluded_half_angle_rad=excl)
+        if fit is not None and math.hypot(fit.row_px - row, fit.col_px - col) > 0.5 * s.edge_search_px:
+            # The prediction was poor: cast the rays again from the first fit.
+            fit = fit_granule(norm, (float(r0), float(c0)), (fit.row_px, fit.col_px), fit.radius_px,
+                              self.grid, max_row_px=surface - margin, excluded_half_angle_rad=excl)
+        return fit, (norm, r0, c0)
+
+    def coarse(self, frame: np.ndarray) -> tuple[float, float, float] | None:
+        rows, cols = self.access.shape
+        norm = self.normalised(frame, 0, rows, 0, cols)
+        found = coarse_find(norm, max_row_px=self.lines.surface_row_px - self.settings.film_margin_px)
+        if found is None or found[2] < 4.0:
+            return None
+        return found
+
+    def bridge_active(self) -> bool:
+        return self.bridge_wanted and self.entered_film and self.rupture_seen_frame is None
+
+    def neck(self, fit: CircleFit, roi: Any) -> NeckMeasurement | None:
+        norm, r0, c0 = roi
+        surface = self.lines.surface_row_at(fit.col_px)
+        # Skip the bridge's top (granule meniscus) and foot (film meniscus): a couple of px each.
+        top = fit.row_px + fit.radius_px + 2.0
+        bottom = surface - 2.0
+        m = measure_neck(norm, (float(r0), float(c0)), top, bottom, fit.col_px, fit.radius_px,
+                         self.noise_norm, self.dark_deficit)
+        if m is not None and math.isfinite(m.dark_deficit):
+            self.dark_deficit = m.dark_deficit
+        return m
+
+
+def track_recording(
+    rec: Any,
+    *,
+    settings: TrackSettings = TrackSettings(),
+    expect_bridge: bool | None = None,
+    progress: bool = False,
+) -> tuple[pd.DataFrame, TrackMeta]:
+    """Track the granule (and the liquid bridge) through a recording.
+
+    Parameters
+    ----------
+    rec : Recording or FrameSource
+        A :class:`tracking.io.Recording`, or any frame source with ``len``, ``[i]``, ``shape``,
+        ``dtype`` and an ``fps`` attribute (or ``timestamps_s``).
+    settings : TrackSettings
+        Tracker knobs.
+    expect_bridge : bool or None
+        None: search for a bridge only when a film band is seen above the wall. False: never
+        (dry recordings). True: always once the granule has reached the surface.
+    progress : bool
+        Show a tqdm progress bar over the frames.
+
+    Returns
+    -------
+    track : DataFrame
+        One row per analysed frame, columns :data:`TRACK_COLUMNS`:
+
+        ``frame`` (int), ``t_s`` (s), ``row_px``, ``col_px`` (granule centre, px),
+        ``radius_px`` (px), ``row_err_px``, ``col_err_px``, ``radius_err_px`` (one-sigma, px),
+        ``n_edge_points`` (edge points used), ``neck_px`` (narrowest bridge width, px; NaN
+        without a bridge), ``neck_err_px`` (px), ``neck_row_px`` (row of the neck, px),
+        ``bridge`` (a connected bridge is seen), ``in_film`` (the granule's lowest point is
+        below the film surface), ``touching_wall`` (its lowest point is within 1 px of the
+        wall), ``quality`` ("ok", "partial": less than ``min_partial_arc`` of the outline was
+        usable, "lost": no granule found; its geometry is NaN).
+    meta : TrackMeta
+
+    Raises
+    ------
+    TypeError, ValueError
+        The object is not a recording, or its fps is unknown or invalid.
+    tracking.errors.TrackFailure
+        No wall is visible, or the granule is never found.
+    """
+    t_start = time.perf_counter()
+    access = frame_access(rec)
+    if not isinstance(settings, TrackSettings):
+        raise TypeError(f"settings must be a TrackSettings, got {type(settings).__name__}")
+    n = access.n_frames
+    sample_idx = np.unique(np.linspace(0, n - 1, min(settings.background_frames, n)).round().astype(int))
+    samples = np.stack([np.asarray(access.frames[int(i)]) for i in sample_idx])
+    background = estimate_background(samples)
+    lines = find_scene_lines(background)
+    dry = lines.dry if expect_bridge is None else (lines.dry and not expect_bridge)
+    bright = background.bright_level
+    inv_bg = (1.0 / np.maximum(background.image, 1e-3 * bright)).astype(np.float32)
+    loop = _Loop(access, settings, lines, inv_bg, background.noise / bright,
+                 bridge_wanted=(expect_bridge is not False) and not dry)
+    loop.n_decoded = len(sample_idx)
+    cached = dict(zip(sample_idx.tolist(), samples))
+
+    rows_out: list[tuple] = []
+    bar = tqdm(total=n, desc=f"tracking {access.name}", unit="frame", disable=not progress, leave=False)
+    for i in range(n):
+        frame = cached.pop(i, None)
+        if frame is None:
+            frame = np.asarray(access.frames[i])
+            loop.n_decoded += 1
+        bar.update(1)
+        record, stop = _analyse_frame(loop, i, frame)
+        rows_out.append(record)
+        if stop:
+            break
+    bar.close()
+    track = pd.DataFrame.from_records(rows_out, columns=list(TRACK_COLUMNS))
+    track["t_s"] = access.times_s[track["frame"].to_numpy()]
+    if not (track["quality"] != "lost").any():
+        raise TrackFailure(f"{access.name}: no granule found in any analysed frame")
+    meta = _meta(track, lines, dry, n, loop.n_decoded, t_start)
+    return track, meta
+
+
+def _analyse_frame(loop: _Loop, i: int, frame: np.ndarray) -> tuple[tuple, bool]:
+    """Fit one frame, update the loop state; returns the Track row and whether to stop."""
+    s = loop.settings
+    fit, roi = loop.fit(frame, loop.predict())
+    if fit is None and loop.history:
+        fit, roi = loop.fit(frame, None)  # lost the prediction: search the whole frame
+    if fit is None:
+        loop.lost_run += 1
+        stop = bool(loop.history) and loop.lost_run >= s.max_lost_frames
+        nan = math.nan
+        return (i, nan, nan, nan, nan, nan, nan, nan, 0, nan, nan, nan, False, False, False, "lost"), stop
+    loop.lost_run = 0
+    loop.history.append((i, fit.row_px, fit.col_px, fit.radius_px))
+    lines = loop.lines
+    lowest = fit.row_px + fit.radius_px
+    in_film = lowest > lines.surface_row_at(fit.col_px) + 0.5 and not lines.dry
+    touching = lowest >= lines.wall_row_at(fit.col_px) - 1.0
+    loop.entered_film |= in_film or touching
+    neck = None
+    if loop.bridge_active() and not in_film and roi is not None:
+        neck = loop.neck(fit, roi)
+    connected = bool(neck is not None and neck.connected)
+    stop = _update_phase(loop, i, fit, in_film, touching, neck, connected)
+    quality = "ok" if fit.arc_fraction >= s.min_partial_arc else "partial"
+    neck_px = neck.neck_px if connected else math.nan
+    neck_err = neck.neck_err_px if connected else math.nan
+    neck_row = neck.neck_row_px if connected else math.nan
+    record = (i, math.nan, fit.row_px, fit.col_px, fit.radius_px, fit.row_err_px, fit.col_err_px,
+              fit.radius_err_px, fit.n_edge_points, neck_px, neck_err, neck_row, connected, in_film,
+              touching, quality)
+    return record, stop
+
+
+def _update_phase(loop: _Loop, i: int, fit: CircleFit, in_film: bool, touching: bool,
+                  neck: NeckMeasurement | None, connected: bool) -> bool:
+    """Advance the drop's phase (wall contact, bridge, rupture, rest) and decide whether to stop."""
+    s = loop.settings
+    rows, cols = loop.access.shape
+    if connected:
+        loop.bridge_seen += 1
+        loop.broken_run = 0
+    elif neck is not None and loop.bridge_seen >= 2:
+        loop.broken_run += 1
+        if loop.broken_run >= 3 and loop.rupture_seen_frame is None:
+            loop.rupture_seen_frame = i
+    if touching:
+        loop.touched_wall = True
+    elif loop.touched_wall and loop.left_wall_frame is None:
+        loop.left_wall_frame = i
+    if len(loop.history) >= 2 and loop.entered_film:
+        (f0, r0, c0, _), (f1, r1, c1, _) = loop.history[-2], loop.history[-1]
+        speed = math.hypot(r1 - r0, c1 - c0) / max(f1 - f0, 1)
+        loop.rest_run = loop.rest_run + 1 if speed < s.rest_speed_px else 0
+    if loop.rest_run >= s.rest_frames:
+        return True
+    if loop.rupture_seen_frame is not None and i - loop.rupture_seen_frame >= s.frames_after_rupture:
+        return True
+    if not loop.bridge_wanted and loop.left_wall_frame is not None and i - loop.left_wall_frame >= s.frames_after_release:
+        return True
+    # Leaving the view: the centre is outside the frame.
+    return not (-fit.radius_px < fit.row_px < rows + fit.radius_px and 0 <= fit.col_px <= cols - 1)
+
+
+def _meta(track: pd.DataFrame, lines: SceneLines, dry: bool, n: int, n_decoded: int, t_start: float) -> TrackMeta:
+    """Whole-recording results: rupture time from the neck history, free-fall radius."""
+    rupture = None
+    if track["bridge"].any():
+        first = int(np.argmax(track["bridge"].to_numpy()))
+        sub = track.iloc[first:]
+        sub = sub[sub["quality"] != "lost"]
+        rupture = find_rupture(sub["frame"].to_numpy(), sub["t_s"].to_numpy(), sub["neck_px"].to_numpy(),
+                               sub["bridge"].to_numpy())
+    free = track[(track["quality"] == "ok") & ~track["in_film"] & ~track["touching_wall"]]
+    if track["in_film"].any() or track["touching_wall"].any():
+        first_contact = int(track.loc[track["in_film"] | track["touching_wall"], "frame"].iloc[0])
+        free = free[free["frame"] < first_contact]
+    if len(free) >= 2:
+        radius = float(free["radius_px"].mean())
+        radius_err = float(free["radius_px"].std(ddof=1) / math.sqrt(len(free)))
+    else:
+        radius, radius_err = math.nan, math.nan
+    return TrackMeta(
+        wall_row_px=lines.wall_row_px, surface_row_px=lines.surface_row_px, tilt_rad=lines.tilt_rad,
+        dry=dry, rupture_frame=None if rupture is None else rupture.frame,
+        rupture_t_s=math.nan if rupture is None else rupture.t_s,
+        rupture_t_err_s=math.nan if rupture is None else rupture.t_err_s,
+        radius_free_px=radius, radius_free_err_px=radius_err, n_frames=n, n_decoded=n_decoded,
+        elapsed_s=time.perf_counter() - t_start,
+    )
