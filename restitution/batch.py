@@ -124,6 +124,17 @@ def _physical_table(track: pd.DataFrame, kin_table: pd.DataFrame) -> pd.DataFram
     return track.merge(extra[["frame", "x_mm", "v_m_s"]], on="frame", how="left")
 
 
+def _conditions_from_files(path: Path, settings: ProcessSettings) -> dict[str, Any]:
+    """Condition fields of a recording that could not be opened (sidecar, experiment.json)."""
+    from tracking.io.metadata import condition_fields, resolve_metadata
+
+    given = {"fps": settings.fps or 1.0, "granule_diameter_mm": settings.granule_diameter_mm}
+    try:
+        return condition_fields(resolve_metadata(path, {}, given))
+    except Exception:  # the metadata may be as broken as the recording: then there is none
+        return {}
+
+
 def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) -> dict[str, Any]:
     """Open, track and fit one recording; write its track table and figures. Never raises.
 
@@ -175,6 +186,7 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
                 save_overlay(rec.frames, track, meta, fit, out / "figures" / "drops" / f"{video}_overlay.png")
     except Exception as exc:  # one bad recording must become an error row, never end the batch
         log.debug("recording %s failed", path, exc_info=True)
+        row = {**_conditions_from_files(Path(path), settings), **row}
         row.update(status="error", error=str(exc) or type(exc).__name__)
     row["elapsed_s"] = time.perf_counter() - start
     return row

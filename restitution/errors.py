@@ -17,3 +17,7 @@ class KinematicsError(RestitutionError, ValueError):
 
 class ProcessError(RestitutionError):
     """A batch run cannot start or finish (bad output folder, unknown scheduler, no recordings)."""
+
+
+class StatsError(RestitutionError, ValueError):
+    """A drops table cannot be summarised (missing, unreadable, lacking columns, bad grouping)."""

@@ -11,9 +11,13 @@ Wilson score interval, which stays inside [0, 1] for 0 or n stuck drops.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from restitution.errors import StatsError
 
 #: normal quantile of a two-sided 95 % interval
 Z_95 = 1.959963984540054
@@ -155,3 +159,90 @@ def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.D
         cond = dict(zip(keys, values))
         rows.append({**cond, "condition_label": _label(cond), **_summary(group)})
     return pd.DataFrame(rows)
+
+
+#: drops.csv columns the statistics need
+REQUIRED_DROP_COLUMNS = ("video", "status", "e_n", "e_n_err", "stuck", "v_impact_m_s")
+
+
+@dataclass(frozen=True)
+class StatsRun:
+    """What :func:`write_stats` produced.
+
+    Attributes
+    ----------
+    stats : pandas.DataFrame
+        The stats table (see :func:`per_condition`).
+    drops : pandas.DataFrame
+        The drops table it was computed from.
+    group_by : list of str
+        Condition columns used.
+    files : list of Path
+        Written files: stats.csv, then the figures.
+    """
+
+    stats: pd.DataFrame
+    drops: pd.DataFrame
+    group_by: list[str]
+    files: list[Path]
+
+
+def read_drops(run_dir: Path) -> pd.DataFrame:
+    """Read DIR/drops.csv of `wetimpact process`, with ``stuck`` as bool.
+
+    Raises
+    ------
+    StatsError
+        File missing, unreadable, or lacking the columns the statistics need.
+    """
+    path = Path(run_dir) / "drops.csv"
+    if not path.is_file():
+        raise StatsError(f"{path} not found: run `wetimpact process ... --out {run_dir}` first")
+    try:
+        drops = pd.read_csv(path)
+    except (OSError, ValueError) as exc:
+        raise StatsError(f"cannot read {path}: {exc}") from exc
+    missing = [c for c in REQUIRED_DROP_COLUMNS if c not in drops.columns]
+    if missing:
+        raise StatsError(f"{path} lacks the columns {missing}: is it a drops table of `wetimpact process`?")
+    drops["stuck"] = drops["stuck"].astype(str).str.lower().isin(["true", "1", "1.0"])
+    return drops
+
+
+def write_stats(run_dir: Path, *, group_by: Sequence[str] | None = None, figures: bool = True) -> StatsRun:
+    """Compute the per-condition statistics of DIR/drops.csv; write DIR/stats.csv and figures.
+
+    Parameters
+    ----------
+    run_dir : Path
+        Results folder of `wetimpact process`.
+    group_by : sequence of str, optional
+        Columns to group by; default: every condition field of the drops table.
+    figures : bool
+        Also write DIR/figures/stats/*.png (:func:`restitution.plots.save_stats_figures`).
+
+    Returns
+    -------
+    StatsRun
+
+    Raises
+    ------
+    StatsError
+        Bad drops table or an unknown ``group_by`` column.
+    """
+    from restitution.batch import condition_columns
+    from restitution.outputs import write_table
+
+    run_dir = Path(run_dir)
+    drops = read_drops(run_dir)
+    unknown = [c for c in group_by or () if c not in drops.columns]
+    if unknown:
+        raise StatsError(f"cannot group by {', '.join(unknown)}: no such column in {run_dir / 'drops.csv'}")
+    keys = list(group_by) if group_by else condition_columns(drops)
+    table = per_condition(drops, keys)
+    files = [write_table(run_dir / "stats.csv", table)]
+    if figures:
+        from restitution.plots import save_stats_figures
+
+        files += save_stats_figures(table, drops, keys, run_dir / "figures" / "stats")
+    return StatsRun(stats=table, drops=drops, group_by=keys, files=files)
