@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import cv2
@@ -27,6 +29,16 @@ from tracking.io.base import FrameSource, bit_depth_of
 
 SKIP_BY_DECODING = 32
 CACHE_FRAMES = 16
+#: First bytes of each container (FFmpeg would happily read a PNG renamed to .avi).
+_SIGNATURES = {
+    ".avi": ("RIFF....AVI ", lambda head: head[:4] == b"RIFF" and head[8:12] == b"AVI "),
+    ".mkv": ("the EBML magic 1A 45 DF A3", lambda head: head[:4] == b"\x1a\x45\xdf\xa3"),
+    ".mp4": ("an ISO-BMFF box (ftyp, moov, ...)", lambda head: head[4:8] in _BMFF_BOXES),
+    ".mov": ("an ISO-BMFF box (ftyp, moov, ...)", lambda head: head[4:8] in _BMFF_BOXES),
+}
+_BMFF_BOXES = {b"ftyp", b"moov", b"mdat", b"wide", b"free", b"skip", b"pnot"}
+#: Containers whose frame count is an index, not an estimate from duration x rate.
+INDEXED_CONTAINERS = frozenset({".avi", ".mp4", ".mov"})
 
 
 class VideoSource(FrameSource):
@@ -39,13 +51,20 @@ class VideoSource(FrameSource):
     """
 
     def __init__(self, path: Path) -> None:
+        with _opencv_errors_only():
+            self._open(path)
+
+    def _open(self, path: Path) -> None:
         self.path = path
         if path.stat().st_size == 0:
             raise RecordingError(path, "file is empty")
+        _check_signature(path)
         cap = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0])
         if not cap.isOpened():
             raise RecordingError(
-                path, "OpenCV/FFmpeg cannot open it (not a video, or an unknown container)"
+                path,
+                "OpenCV/FFmpeg cannot open it (not a video, an unknown container, "
+                "or a codec it cannot decode)",
             )
         self._cap = cap
         self._lock = threading.Lock()
@@ -62,13 +81,21 @@ class VideoSource(FrameSource):
         self._bit_depth = bit_depth_of(first.dtype)
         container_fps = float(cap.get(cv2.CAP_PROP_FPS))
         self._header = {"container_fps": container_fps} if container_fps > 0 else {}
-        self._n_frames = _count_frames(cap, int(cap.get(cv2.CAP_PROP_FRAME_COUNT)))
+        stated = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        self._n_frames = _count_frames(cap, stated)
+        if self._n_frames < stated and path.suffix.lower() in INDEXED_CONTAINERS:
+            cap.release()
+            raise RecordingError(
+                path,
+                f"file is truncated: the container lists {stated} frames, "
+                f"only {self._n_frames} can be decoded",
+            )
         cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
         self._next = 0
         self._remember(0, first)
 
     def _read_frame(self, index: int) -> np.ndarray:
-        with self._lock:
+        with self._lock, _opencv_errors_only():
             if index in self._cache:
                 self._cache.move_to_end(index)
                 return self._cache[index].copy()
@@ -101,6 +128,30 @@ class VideoSource(FrameSource):
                 self._cap.release()
                 self._cap = None
             self._cache.clear()
+
+
+@contextmanager
+def _opencv_errors_only() -> Iterator[None]:
+    """Silence OpenCV's warnings that RGB conversion is off and planar YUV is read as grey."""
+    previous = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+    try:
+        yield
+    finally:
+        cv2.utils.logging.setLogLevel(previous)
+
+
+def _check_signature(path: Path) -> None:
+    """Reject a file whose first bytes are not the container its extension names."""
+    expected = _SIGNATURES.get(path.suffix.lower())
+    with path.open("rb") as file:
+        head = file.read(12)
+    if expected is not None and not expected[1](head):
+        raise RecordingError(
+            path,
+            f"not an {path.suffix.lower()[1:].upper()} file: it does not start with "
+            f"{expected[0]} (wrong extension?)",
+        )
 
 
 def _grey(frame: np.ndarray) -> np.ndarray:

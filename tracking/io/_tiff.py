@@ -93,7 +93,11 @@ class TiffSource(FrameSource):
                 )
         else:
             self._tif = tif
-            self._read_frame(n - 1)  # fail now, not mid-run, on a truncated or odd file
+            try:
+                self._read_frame(n - 1)  # fail now, not mid-run, on a truncated or odd file
+            except RecordingError:
+                self.close()
+                raise
 
     def _read_frame(self, index: int) -> np.ndarray:
         if self._raw is not None:
