@@ -1,0 +1,305 @@
+"""Compose and render one drop from its motion: timeline -> instants -> frames + truth.
+
+The simulator gives x(t), v(t) and the bridge neck from the first contact with the film
+surface (simulator t = 0) to rupture or rest; :class:`~simulate.camera_timeline.DropTimeline`
+adds the free fall before and the flight after; here every frame is turned into the
+instants of its exposure (granule centre, bridge neck, remnants, satellite droplet, in
+pixels) for :class:`~simulate.camera_render.SceneRenderer`, and the truth table is built.
+
+Coordinates: pixel (0, 0)'s centre is at row 0.0, col 0.0; rows grow downward; the wall top
+is at ``camera.wall_row_px`` and the flat film surface ``layer_thickness / scale`` above it.
+The granule centre row is ``surface_row_px - radius_px + x / scale``.
+Frame i is exposed symmetrically about its time stamp ``t_s = i / fps``; the truth gives the
+state at that instant (mid-exposure).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from simulate.camera_render import Instants, SceneGeometry, SceneRenderer
+from simulate.camera_settings import CameraSettings
+from simulate.camera_timeline import DropTimeline, ImpactMotion
+
+#: per-frame ground-truth columns (docs/CONTRACTS.md section 3), then the centre in mm
+TRUTH_COLUMNS = ("frame", "t_s", "row_px", "col_px", "radius_px", "x_m", "v_m_s", "phase",
+                 "bridge", "neck_px", "neck_row_px", "row_mm", "col_mm")
+
+
+@dataclass(frozen=True)
+class DropSpec:
+    """The physical facts of one drop that the camera needs besides its motion.
+
+    Parameters
+    ----------
+    radius_m : float
+        Granule radius (m).
+    layer_thickness_m : float
+        True film thickness (m); 0 for a dry wall.
+    v_impact_m_s : float
+        Downward speed at the film surface (m/s).
+    col_offset_m : float
+        Horizontal offset of the granule centre from ``camera.col_centre_px`` (m).
+    horizontal_velocity_m_s : float
+        Horizontal velocity (m/s, toward larger columns), constant over the record.
+    gravity_m_s2 : float
+        Gravitational acceleration (m/s^2) before and after the simulated span.
+    """
+
+    radius_m: float
+    layer_thickness_m: float
+    v_impact_m_s: float
+    col_offset_m: float = 0.0
+    horizontal_velocity_m_s: float = 0.0
+    gravity_m_s2: float = 9.80665
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.radius_m) and self.radius_m > 0):
+            raise ValueError(f"DropSpec.radius_m = {self.radius_m!r}: must be > 0")
+        if not (math.isfinite(self.layer_thickness_m) and self.layer_thickness_m >= 0):
+            raise ValueError(
+                f"DropSpec.layer_thickness_m = {self.layer_thickness_m!r}: must be >= 0")
+        if not (math.isfinite(self.v_impact_m_s) and self.v_impact_m_s > 0):
+            raise ValueError(f"DropSpec.v_impact_m_s = {self.v_impact_m_s!r}: must be > 0")
+
+
+@dataclass(frozen=True)
+class RenderedDrop:
+    """A rendered recording with its ground truth.
+
+    Attributes
+    ----------
+    frames : ndarray
+        (n, rows, cols) uint8, or uint16 holding 12-bit values.
+    truth : pandas.DataFrame
+        One row per frame, columns :data:`TRUTH_COLUMNS`: ``t_s`` (s), centre ``row_px``,
+        ``col_px`` at mid-exposure, ``radius_px``, ``x_m`` (paper displacement, m, down),
+        ``v_m_s`` (downward velocity), ``phase``, ``bridge`` (bool), ``neck_px`` (full neck
+        width, NaN without bridge), ``neck_row_px``, centre ``row_mm``, ``col_mm``.
+    summary : dict
+        Scalars of the drop (times from frame 0, NaN if n/a): ``fps, mm_per_px, radius_px,
+        surface_row_px, wall_row_px, t_surface_s, t_wall_s, t_rupture_s, v_impact_m_s,
+        v_rebound_m_s, e_n, stuck, rupture_height_m, layer_thickness_m, viscosity_pa_s, seed``.
+    sidecar : dict
+        Metadata keys of docs/CONTRACTS.md section 2 as a lab would write them.
+    camera : CameraSettings
+        The camera that took it.
+    """
+
+    frames: np.ndarray
+    truth: pd.DataFrame
+    summary: dict[str, Any]
+    sidecar: dict[str, Any] = field(default_factory=dict)
+    camera: CameraSettings = field(default_factory=CameraSettings)
+
+
+def _first_frame_time(spec: DropSpec, camera: CameraSettings, geometry: SceneGeometry,
+                      rng: np.random.Generator) -> float:
+    """Simulator time of frame 0: ``approach_frames`` whole frames plus a random fraction."""
+    t_surface = (camera.approach_frames + rng.uniform(0.0, 1.0)) / camera.fps
+    t0 = -t_surface
+    x0 = spec.v_impact_m_s * t0 + 0.5 * spec.gravity_m_s2 * t0**2
+    top_row = geometry.surface_row_px - 2 * geometry.radius_px + x0 / camera.m_per_px
+    if top_row < 0:
+        need = geometry.surface_row_px - top_row
+        raise ValueError(
+            f"camera: {camera.approach_frames} approach frames at {spec.v_impact_m_s:.3g} m/s "
+            f"need {need:.0f} px above the film surface, the view has "
+            f"{geometry.surface_row_px:.0f}: lower approach_frames or raise fps or rows")
+    return t0
+
+
+class _Composer:
+    """Turns the timeline of one drop into sub-sample instants and truth rows (pixel units)."""
+
+    def __init__(self, timeline: DropTimeline, spec: DropSpec, camera: CameraSettings,
+                 renderer: SceneRenderer) -> None:
+        self.timeline, self.spec, self.camera, self.renderer = timeline, spec, camera, renderer
+        self.g = renderer.geometry
+        motion = timeline.motion
+        self.t_rupture = motion.t_rupture_s if math.isfinite(motion.t_rupture_s) else math.nan
+        if math.isfinite(self.t_rupture):
+            x_r, v_r = timeline.state(np.array([self.t_rupture]))
+            self.row_rupture = self.row_of(x_r)[0]
+            neck = timeline.neck_radius_m(np.array([self.t_rupture - 1e-9]))[0]
+            neck_px = neck / camera.m_per_px if math.isfinite(neck) else 0.0
+            self.attach_rupture = renderer.attach_height_px(self.row_rupture, neck_px)
+            self.neck_height_rupture = self.neck_height(np.array([neck_px]),
+                                                        np.array([self.attach_rupture]))[0]
+            self.v_rupture_px_s = float(v_r[0]) / camera.m_per_px
+
+    def row_of(self, x_m: np.ndarray) -> np.ndarray:
+        return self.g.surface_row_px - self.g.radius_px + x_m / self.camera.m_per_px
+
+    def col_of(self, t_sim: np.ndarray) -> np.ndarray:
+        s = self.spec
+        shift = s.col_offset_m + s.horizontal_velocity_m_s * t_sim
+        return self.camera.col_centre_px + shift / self.camera.m_per_px
+
+    def neck_height(self, neck_px: np.ndarray, attach_px: np.ndarray) -> np.ndarray:
+        """Neck height above the surface: mid-bridge at first, sinking as the neck thins."""
+        c = self.camera
+        thinness = np.clip(neck_px / (c.bridge_top_radius * self.g.radius_px), 0.0, 1.0)
+        return (0.3 + 0.2 * thinness) * attach_px
+
+    def instants(self, t_sim: np.ndarray) -> Instants:
+        c, g = self.camera, self.g
+        x, _ = self.timeline.state(t_sim)
+        row, col = self.row_of(x), self.col_of(t_sim)
+        neck = self.timeline.neck_radius_m(t_sim) / c.m_per_px
+        attach = np.array([self.renderer.attach_height_px(r, n) for r, n in zip(row, neck)])
+        neck_h = np.where(np.isfinite(neck), self.neck_height(neck, attach), np.nan)
+        upper = np.zeros_like(t_sim)
+        lower = np.zeros_like(t_sim)
+        sat_row = np.full_like(t_sim, np.nan)
+        sat_col = np.full_like(t_sim, np.nan)
+        if math.isfinite(self.t_rupture):
+            dt = t_sim - self.t_rupture
+            after = dt >= 0
+            decay = np.exp(-np.clip(dt, 0, None) / c.retraction_s)
+            lower = np.where(after, self.neck_height_rupture * decay, 0.0)
+            upper = np.where(after, (self.attach_rupture - self.neck_height_rupture) * decay, 0.0)
+            lower[lower < 0.3] = 0.0
+            upper[upper < 0.3] = 0.0
+            neck_h = np.where(after, self.neck_height_rupture, neck_h)
+            if c.satellite_fraction > 0:
+                v_sat = 0.1 * self.v_rupture_px_s  # px/s, downward positive: the neck moves slowly
+                g_px = self.spec.gravity_m_s2 / c.m_per_px
+                height = (self.neck_height_rupture - v_sat * dt - 0.5 * g_px * dt**2)
+                alive = after & (height > c.satellite_fraction * g.radius_px)
+                sat_row = np.where(alive, g.surface_row_px - height, np.nan)
+                sat_col = np.where(alive, self.col_of(np.full_like(t_sim, self.t_rupture)), np.nan)
+        return Instants(row_px=row, col_px=col, neck_px=neck, neck_height_px=neck_h,
+                        upper_remnant_px=upper, lower_remnant_px=lower,
+                        satellite_row_px=sat_row, satellite_col_px=sat_col)
+
+
+def _frame_count(timeline: DropTimeline, composer: _Composer, t0: float,
+                 camera: CameraSettings) -> int:
+    """Frames until the granule has left the view upward, fallen back, or ``max_frames``."""
+    t = t0 + np.arange(camera.max_frames) / camera.fps
+    x, v = timeline.state(t)
+    rows = composer.row_of(x)
+    after = t > timeline.motion.t_end_s
+    gone = after & (rows + composer.g.radius_px < -0.5)
+    fallen_back = after & (x >= 0) & (v > 0) & ~timeline.motion.stuck
+    stop = np.flatnonzero(gone | fallen_back)
+    return int(stop[0]) if stop.size else camera.max_frames
+
+
+#: most instants per exposure (a granule crossing 32 px within one exposure)
+MAX_EXPOSURE_INSTANTS = 64
+
+
+def _exposure_offsets(composer: _Composer, t_mid: float, camera: CameraSettings) -> np.ndarray:
+    """Instants (s, relative to mid-exposure) spread evenly over the exposure.
+
+    Their number keeps the granule's path between two instants below ``blur_step_px`` (the
+    path is probed at 9 instants, so a bounce inside the exposure counts); a granule at rest
+    is exposed at one instant.
+    """
+    probes = t_mid + np.linspace(-0.5, 0.5, 9) * camera.exposure_s
+    x, _ = composer.timeline.state(probes)
+    move = float(np.sum(np.hypot(np.diff(composer.row_of(x)), np.diff(composer.col_of(probes)))))
+    n = min(max(math.ceil(move / camera.blur_step_px), 1), MAX_EXPOSURE_INSTANTS)
+    return ((np.arange(n) + 0.5) / n - 0.5) * camera.exposure_s
+
+
+def render_motion(motion: ImpactMotion, spec: DropSpec, camera: CameraSettings = CameraSettings(),
+                  seed: int = 0, rig_seed: int = 0, progress: Any = None) -> RenderedDrop:
+    """Render a drop whose motion is given (normally a :class:`SimulationResult`).
+
+    Parameters
+    ----------
+    motion : ImpactMotion
+        x(t), v(t) (m, m/s) and the neck radius from surface contact to rupture or rest.
+    spec : DropSpec
+        Granule radius, true film thickness, impact speed and horizontal motion (SI).
+    camera : CameraSettings
+        The camera.
+    seed : int
+        Seed of this drop's random draws (trigger phase, flicker phase, sensor noise).
+    rig_seed : int
+        Seed of the rig's fixed features (dust, wall texture), shared by a batch.
+    progress : callable, optional
+        Called with no argument after each frame (e.g. a tqdm ``update``).
+
+    Returns
+    -------
+    RenderedDrop
+        Frames and truth; ``summary`` holds the geometry and the motion's event times
+        converted to recording time. The caller adds the physical fields and the sidecar.
+    """
+    rng = np.random.default_rng(seed)
+    radius_px = spec.radius_m / camera.m_per_px
+    wall_row = camera.wall_row_px
+    geometry = SceneGeometry(radius_px=radius_px, wall_row_px=wall_row,
+                             surface_row_px=wall_row - spec.layer_thickness_m / camera.m_per_px)
+    timeline = DropTimeline(motion=motion, v_impact_m_s=spec.v_impact_m_s,
+                            gravity_m_s2=spec.gravity_m_s2)
+    renderer = SceneRenderer(camera, geometry, rig_seed)
+    composer = _Composer(timeline, spec, camera, renderer)
+    t0 = _first_frame_time(spec, camera, geometry, rng)
+    n_frames = _frame_count(timeline, composer, t0, camera)
+    flicker_phase = rng.uniform(0.0, 2 * math.pi)
+    dtype = np.uint8 if camera.bit_depth == 8 else np.uint16
+    frames = np.empty((n_frames, camera.rows, camera.cols), dtype=dtype)
+    for i in range(n_frames):
+        t_mid = t0 + i / camera.fps
+        instants = composer.instants(t_mid + _exposure_offsets(composer, t_mid, camera))
+        frames[i] = renderer.expose(renderer.transmission(instants), i / camera.fps,
+                                    flicker_phase, rng)
+        if progress is not None:
+            progress()
+    truth = _truth_table(timeline, composer, t0, n_frames, camera)
+    summary = _summary(motion, geometry, camera, t0, seed)
+    return RenderedDrop(frames=frames, truth=truth, summary=summary, camera=camera)
+
+
+def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float, n_frames: int,
+                 camera: CameraSettings) -> pd.DataFrame:
+    t_sim = t0 + np.arange(n_frames) / camera.fps
+    x, v = timeline.state(t_sim)
+    s = composer.instants(t_sim)
+    row, col = composer.row_of(x), composer.col_of(t_sim)
+    bridge = np.isfinite(s.neck_px)
+    return pd.DataFrame({
+        "frame": np.arange(n_frames),
+        "t_s": np.arange(n_frames) / camera.fps,
+        "row_px": row,
+        "col_px": col,
+        "radius_px": composer.g.radius_px,
+        "x_m": x,
+        "v_m_s": v,
+        "phase": timeline.phase(t_sim).astype(str),
+        "bridge": bridge,
+        "neck_px": np.where(bridge, 2.0 * s.neck_px, np.nan),
+        "neck_row_px": np.where(bridge, composer.g.surface_row_px - s.neck_height_px, np.nan),
+        "row_mm": row * camera.mm_per_px,
+        "col_mm": col * camera.mm_per_px,
+    }, columns=list(TRUTH_COLUMNS))
+
+
+def _summary(motion: ImpactMotion, geometry: SceneGeometry, camera: CameraSettings, t0: float,
+             seed: int) -> dict[str, Any]:
+    def recorded(t: float) -> float:
+        return float(t - t0) if math.isfinite(t) else math.nan
+
+    t_wall = motion.t_wall_contact_s
+    return {
+        "fps": camera.fps,
+        "mm_per_px": camera.mm_per_px,
+        "radius_px": geometry.radius_px,
+        "surface_row_px": geometry.surface_row_px,
+        "wall_row_px": geometry.wall_row_px,
+        "t_surface_s": recorded(0.0),
+        "t_wall_s": recorded(t_wall),
+        "t_rupture_s": recorded(motion.t_rupture_s),
+        "seed": seed,
+    }

@@ -1,0 +1,355 @@
+"""Raster side of the synthetic camera: backlit scene, objects, optics, sensor.
+
+The image is built as a *transmission* map T (fraction of the local backlight reaching the
+sensor, with the specular core of the granule as extra light), then
+
+    signal = illumination(row, col) x flicker(t) x blur(mean over the exposure of T)
+
+and finally shot + read noise and quantisation. Everything that does not move (film band,
+wall and its texture, dust on the optics) is rendered and blurred once per drop; each frame
+re-renders only a box around the granule, the bridge and the meniscus and pastes it in.
+
+Anti-aliasing is analytic: a disc's coverage of a pixel is ``clip(R + 0.5 - distance, 0, 1)``
+(a signed-distance edge whose half level lies exactly on the circle), and an axisymmetric
+liquid column covers each pixel of a row by the exact overlap of the pixel's unit interval
+with the column's width, so even sub-pixel threads keep their true area. Pixel centres are at
+integer (row, col); rows grow downward.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from simulate.camera_settings import CameraSettings
+
+
+@dataclass(frozen=True)
+class Instants:
+    """Where everything is at the sub-sample instants of one exposure (arrays of length K).
+
+    Pixel units; heights are measured upward from the flat film surface. NaN marks an object
+    that is absent at that instant.
+
+    Attributes
+    ----------
+    row_px, col_px : ndarray
+        Granule centre.
+    neck_px : ndarray
+        Neck *radius* of the liquid bridge (NaN: no bridge).
+    neck_height_px : ndarray
+        Height of the neck above the film surface.
+    upper_remnant_px, lower_remnant_px : ndarray
+        Lengths of the retracting bridge remnants after rupture (0: none).
+    satellite_row_px, satellite_col_px : ndarray
+        Centre of the satellite droplet (NaN: none).
+    """
+
+    row_px: np.ndarray
+    col_px: np.ndarray
+    neck_px: np.ndarray
+    neck_height_px: np.ndarray
+    upper_remnant_px: np.ndarray
+    lower_remnant_px: np.ndarray
+    satellite_row_px: np.ndarray
+    satellite_col_px: np.ndarray
+
+
+@dataclass(frozen=True)
+class SceneGeometry:
+    """Fixed geometry of one drop's scene in pixels."""
+
+    radius_px: float
+    surface_row_px: float
+    wall_row_px: float
+
+    @property
+    def wet(self) -> bool:
+        """True when there is a liquid layer (the surface lies above the wall)."""
+        return self.wall_row_px - self.surface_row_px > 1e-9
+
+
+def interval_coverage(centres: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Fraction of each unit pixel [c - 0.5, c + 0.5] that lies inside [low, high]."""
+    return np.clip(np.minimum(centres + 0.5, high) - np.maximum(centres - 0.5, low), 0.0, 1.0)
+
+
+def disc_coverage(rows: np.ndarray, cols: np.ndarray, row: float, col: float,
+                  radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Anti-aliased coverage of a disc and the distance of each pixel centre from its centre."""
+    distance = np.hypot(rows - row, cols - col)
+    return np.clip(radius + 0.5 - distance, 0.0, 1.0), distance
+
+
+class SceneRenderer:
+    """Renders the frames of one drop: a cached static scene plus a moving box per frame.
+
+    Parameters
+    ----------
+    camera : CameraSettings
+        Optics, sensor and look of the scene.
+    geometry : SceneGeometry
+        Granule radius, film surface and wall rows (px).
+    rig_seed : int
+        Seed of the fixed parts of the rig (dust on the optics, wall texture): drops of a
+        batch share it, as they share the camera.
+    """
+
+    def __init__(self, camera: CameraSettings, geometry: SceneGeometry, rig_seed: int) -> None:
+        self.camera = camera
+        self.geometry = geometry
+        rows = np.arange(camera.rows, dtype=np.float64)[:, None]
+        cols = np.arange(camera.cols, dtype=np.float64)[None, :]
+        self._rows, self._cols = rows, cols
+        rng = np.random.default_rng(rig_seed)
+        self.illumination = self._illumination(rows, cols)
+        self._wall_factor = self._wall(rows, cols, rng)
+        self._dust = self._dust_specks(rows, cols, rng)
+        flat_film = self._film_factor(rows, np.zeros_like(cols))
+        self.static = (flat_film * self._wall_factor * self._dust).astype(np.float32)
+        self.static_blurred = self._blur(self.static)
+        R = geometry.radius_px
+        self._pad = int(math.ceil(4.0 * camera.blur_sigma_px)) + 2
+        self._meniscus_reach = R * (1.0 + camera.bridge_foot_radius + 7.0 * camera.meniscus_length)
+
+    # ----------------------------------------------------------------------- static scene
+    def _illumination(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        c = self.camera
+        r0, c0 = (c.rows - 1) / 2.0, (c.cols - 1) / 2.0
+        linear = 1.0 + c.gradient * (0.5 - rows / max(c.rows - 1, 1))
+        radial = 1.0 - c.vignetting * ((rows - r0) ** 2 + (cols - c0) ** 2) / (r0**2 + c0**2)
+        return (c.background_level * linear * radial).astype(np.float32)
+
+    def _wall(self, rows: np.ndarray, cols: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        c = self.camera
+        texture = rng.standard_normal((c.rows, c.cols)).astype(np.float32)
+        texture = cv2.GaussianBlur(texture, (0, 0), sigmaX=5.0, sigmaY=1.2)
+        texture /= max(float(texture.std()), 1e-12)
+        wall_t = np.clip(c.wall_transmission * (1.0 + c.wall_texture * texture), 0.0, 1.0)
+        inside = np.clip(rows - self.geometry.wall_row_px + 0.5, 0.0, 1.0)
+        return 1.0 - inside * (1.0 - wall_t)
+
+    def _dust_specks(self, rows: np.ndarray, cols: np.ndarray,
+                     rng: np.random.Generator) -> np.ndarray:
+        c = self.camera
+        dust = np.ones((c.rows, c.cols), dtype=np.float64)
+        for _ in range(c.dust_specks):
+            row = rng.uniform(0, self.geometry.surface_row_px)
+            col = rng.uniform(0, c.cols - 1)
+            sigma = rng.uniform(0.7, 2.5)
+            depth = rng.uniform(0.08, 0.35)
+            r0, r1 = max(int(row - 5 * sigma), 0), min(int(row + 5 * sigma) + 2, c.rows)
+            c0, c1 = max(int(col - 5 * sigma), 0), min(int(col + 5 * sigma) + 2, c.cols)
+            d2 = (rows[r0:r1] - row) ** 2 + (cols[:, c0:c1] - col) ** 2
+            dust[r0:r1, c0:c1] *= 1.0 - depth * np.exp(-d2 / (2 * sigma**2))
+        return dust
+
+    def _film_factor(self, rows: np.ndarray, elevation: np.ndarray) -> np.ndarray:
+        """Transmission of the film band whose top edge is raised by ``elevation`` (px)."""
+        g, c = self.geometry, self.camera
+        if not g.wet:
+            return np.ones(np.broadcast_shapes(rows.shape, elevation.shape))
+        in_film = np.clip(rows - (g.surface_row_px - elevation) + 0.5, 0.0, 1.0)
+        above_wall = 1.0 - np.clip(rows - g.wall_row_px + 0.5, 0.0, 1.0)
+        return 1.0 - in_film * above_wall * (1.0 - c.film_transmission)
+
+    def _blur(self, image: np.ndarray) -> np.ndarray:
+        if self.camera.blur_sigma_px <= 0:
+            return image.astype(np.float32, copy=True)
+        return cv2.GaussianBlur(image.astype(np.float32), (0, 0), self.camera.blur_sigma_px,
+                                borderType=cv2.BORDER_REFLECT)
+
+    # ----------------------------------------------------------------------- moving parts
+    def transmission(self, instants: Instants) -> np.ndarray:
+        """The blurred transmission map of one frame (rows, cols), float32."""
+        frame = self.static_blurred.copy()
+        pad, c = self._pad, self.camera
+        n = len(instants.row_px)
+        for (b0, b1), (d0, d1) in self._object_boxes(instants):
+            r0, r1 = max(b0 - pad, 0), min(b1 + pad, c.rows)
+            c0, c1 = max(d0 - pad, 0), min(d1 + pad, c.cols)
+            rows, cols = self._rows[r0:r1], self._cols[:, c0:c1]
+            static = self.static[r0:r1, c0:c1].astype(np.float64)
+            flat_film = self._film_factor(rows, np.zeros_like(cols))
+            mean = np.zeros((r1 - r0, c1 - c0))
+            for k in range(n):
+                mean += self._instant(instants, k, rows, cols, static, flat_film)
+            blurred = self._blur(mean / n)
+            frame[b0:b1, d0:d1] = blurred[b0 - r0 : b1 - r0, d0 - c0 : d1 - c0]
+        return frame
+
+    def _object_boxes(self, s: Instants) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+        """Boxes (rows, cols as [start, stop)) outside which the frame equals the static scene.
+
+        One box around the granule (with its mirror image when that is in view), one over
+        the film around the bridge or meniscus, one around the satellite droplet; boxes that
+        touch are merged. Every box is rendered with all objects, so overlaps are harmless.
+        """
+        c, g = self.camera, self.geometry
+        R, reach = g.radius_px, g.radius_px + self._pad
+        top, bottom = np.nanmin(s.row_px), np.nanmax(s.row_px)
+        left, right = np.nanmin(s.col_px) - reach, np.nanmax(s.col_px) + reach
+        boxes = [[top - reach, bottom + reach, left, right]]
+        if c.mirror_strength > 0 and 2 * g.surface_row_px - bottom - reach < c.rows:
+            boxes.append([g.surface_row_px - self._pad, 2 * g.surface_row_px - top + reach,
+                          left, right])
+        liquid = g.wet and (bottom + R > g.surface_row_px - 2 * c.meniscus_height * R
+                            or np.isfinite(s.neck_px).any() or np.any(s.lower_remnant_px > 0)
+                            or np.any(s.upper_remnant_px > 0))
+        if liquid:
+            spread = self._meniscus_reach - reach
+            boxes.append([top - reach, g.wall_row_px + self._pad, left - spread, right + spread])
+        if np.isfinite(s.satellite_row_px).any():
+            drop = c.satellite_fraction * R + self._pad
+            boxes.append([np.nanmin(s.satellite_row_px) - drop, np.nanmax(s.satellite_row_px) + drop,
+                          np.nanmin(s.satellite_col_px) - drop, np.nanmax(s.satellite_col_px) + drop])
+        merged: list[list[float]] = []
+        for box in boxes:
+            for other in merged:
+                if box[0] <= other[1] and other[0] <= box[1] and box[2] <= other[3] and other[2] <= box[3]:
+                    other[:] = [min(box[0], other[0]), max(box[1], other[1]),
+                                min(box[2], other[2]), max(box[3], other[3])]
+                    break
+            else:
+                merged.append(list(box))
+        result = []
+        for top_, bottom_, left_, right_ in merged:
+            rows = (max(int(math.floor(top_)), 0), min(int(math.ceil(bottom_)) + 1, c.rows))
+            cols = (max(int(math.floor(left_)), 0), min(int(math.ceil(right_)) + 1, c.cols))
+            if rows[0] < rows[1] and cols[0] < cols[1]:
+                result.append((rows, cols))
+        return result
+
+    def _instant(self, s: Instants, k: int, rows: np.ndarray, cols: np.ndarray,
+                 static: np.ndarray, flat_film: np.ndarray) -> np.ndarray:
+        """Unblurred transmission (with the specular core) of the box at instant k."""
+        c, g = self.camera, self.geometry
+        R = g.radius_px
+        row, col = s.row_px[k], s.col_px[k]
+        rest = static
+        if g.wet:
+            elevation = self._meniscus(s, k, cols)
+            if elevation is not None:
+                rest = rest * (self._film_factor(rows, elevation) / flat_film)
+            rest = rest * self._liquid(s, k, rows, cols)
+        mirror_row = 2 * g.surface_row_px - row
+        if c.mirror_strength > 0 and mirror_row - R - 1 < rows[-1, 0] and rows[-1, 0] > g.surface_row_px:
+            mirror, _ = disc_coverage(rows, cols, mirror_row, col, R)
+            below = np.clip(rows - g.surface_row_px + 0.5, 0.0, 1.0)
+            rest = rest * (1.0 - c.mirror_strength * mirror * below)
+        alpha, distance = disc_coverage(rows, cols, row, col, R)
+        inner = np.clip(1.0 - (distance / R) ** 2, 0.0, 1.0)
+        granule = c.granule_transmission * (1.0 + 0.6 * inner)
+        if c.specular_core > 0:
+            granule = granule + c.specular_core * np.exp(
+                -0.5 * (distance / (c.specular_core_radius * R)) ** 2)
+        return alpha * granule + (1.0 - alpha) * rest
+
+    def _meniscus(self, s: Instants, k: int, cols: np.ndarray) -> np.ndarray | None:
+        """Raise of the film's top edge (px) along the columns, or None when flat."""
+        c, g = self.camera, self.geometry
+        R = g.radius_px
+        depth = s.row_px[k] + R - g.surface_row_px
+        if np.isfinite(s.neck_px[k]):
+            half_width, peak = self._foot_radius(s.neck_px[k]), c.meniscus_height * R
+        elif s.lower_remnant_px[k] > 0:
+            decay = s.lower_remnant_px[k] / max(s.neck_height_px[k], 1e-9)
+            half_width, peak = c.bridge_foot_radius * R, c.meniscus_height * R * min(decay, 1.0)
+        elif 0 < depth < 2 * R:
+            half_width = math.sqrt(max(R**2 - (R - depth) ** 2, 0.0))
+            peak = c.meniscus_height * R * min(1.0, depth / (0.2 * R))
+        else:
+            return None
+        outside = np.maximum(np.abs(cols - s.col_px[k]) - half_width, 0.0)
+        return peak * np.exp(-outside / (c.meniscus_length * R))
+
+    def _foot_radius(self, neck_px: float) -> float:
+        return max(self.camera.bridge_foot_radius * self.geometry.radius_px, neck_px)
+
+    def _top_radius(self, neck_px: float) -> float:
+        R = self.geometry.radius_px
+        return min(max(self.camera.bridge_top_radius * R, neck_px), 0.95 * R)
+
+    def attach_height_px(self, row_px: float, neck_px: float) -> float:
+        """Height above the film surface of the wetted circle where the bridge meets the granule."""
+        g = self.geometry
+        R = g.radius_px
+        bottom_height = g.surface_row_px - (row_px + R)
+        top = self._top_radius(neck_px) if np.isfinite(neck_px) else self.camera.bridge_top_radius * R
+        return bottom_height + R - math.sqrt(max(R**2 - top**2, 0.0))
+
+    def _liquid(self, s: Instants, k: int, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Transmission of the bridge, its remnants and the satellite droplet at instant k."""
+        c, g = self.camera, self.geometry
+        R = g.radius_px
+        height = g.surface_row_px - rows  # (n_rows, 1), px above the flat surface
+        axis = s.col_px[k]
+        profile = None  # radius (px) of the axisymmetric liquid per row, 0 where none
+        if np.isfinite(s.neck_px[k]):
+            neck = s.neck_px[k]
+            top_h = self.attach_height_px(s.row_px[k], neck)
+            neck_h = min(s.neck_height_px[k], 0.9 * top_h)
+            foot, top = self._foot_radius(neck), self._top_radius(neck)
+            lower = neck + (foot - neck) * ((neck_h - height) / max(neck_h, 1e-9)) ** 2
+            upper = neck + (top - neck) * ((height - neck_h) / max(top_h - neck_h, 1e-9)) ** 2
+            profile = np.where(height <= neck_h, lower, upper)
+            profile = np.where((height >= -0.5) & (height <= top_h), profile, 0.0)
+            profile = profile * np.clip(height + 0.5, 0.0, 1.0)
+        else:
+            profile = np.zeros_like(height)
+            if s.lower_remnant_px[k] > 0:
+                length = s.lower_remnant_px[k]
+                cone = c.bridge_foot_radius * R * np.clip(1.0 - height / length, 0.0, 1.0) ** 2
+                profile = np.maximum(profile, cone * (height >= -0.5) * np.clip(height + 0.5, 0, 1))
+            if s.upper_remnant_px[k] > 0:
+                length = s.upper_remnant_px[k]
+                top_h = self.attach_height_px(s.row_px[k], np.nan)
+                fraction = np.clip((height - (top_h - length)) / length, 0.0, None)
+                cone = c.bridge_top_radius * R * np.minimum(fraction, 1.0) ** 2
+                profile = np.maximum(profile, np.where(height <= top_h, cone, 0.0))
+        coverage = interval_coverage(cols, axis - profile, axis + profile)
+        lens = np.clip(1.0 - (2.0 * (cols - axis) / np.maximum(profile, 1e-9)) ** 2, 0.0, 1.0)
+        lens = lens * np.clip((profile - 3.0) / 6.0, 0.0, 1.0)
+        liquid_t = c.liquid_transmission + c.liquid_lens_core * lens
+        factor = 1.0 - coverage * (1.0 - liquid_t)
+        if np.isfinite(s.satellite_row_px[k]):
+            drop, _ = disc_coverage(rows, cols, s.satellite_row_px[k], s.satellite_col_px[k],
+                                    c.satellite_fraction * R)
+            factor = factor * (1.0 - drop * (1.0 - c.liquid_transmission))
+        return factor
+
+    # ----------------------------------------------------------------------- sensor
+    def expose(self, transmission: np.ndarray, t_s: float, flicker_phase: float,
+               rng: np.random.Generator) -> np.ndarray:
+        """Sensor read-out of one frame: light, flicker, shot + read noise, quantisation.
+
+        Parameters
+        ----------
+        transmission : ndarray
+            Blurred transmission map (rows, cols).
+        t_s : float
+            Recording time of the frame (s), for the lamp flicker.
+        flicker_phase : float
+            Phase of the lamp flicker (rad).
+        rng : numpy.random.Generator
+            Source of the sensor noise.
+
+        Returns
+        -------
+        ndarray
+            uint8 (8-bit) or uint16 holding 0..4095 (12-bit).
+        """
+        c = self.camera
+        signal = self.illumination * transmission
+        if c.noise:
+            flicker = 1.0 + c.flicker_amplitude * math.sin(2 * math.pi * c.flicker_hz * t_s
+                                                          + flicker_phase)
+            electrons = np.clip(signal * (flicker * c.full_well_e), 0.0, None)
+            sigma = np.sqrt(electrons + c.read_noise_e**2)
+            electrons += sigma * rng.standard_normal(electrons.shape, dtype=np.float32)
+            signal = electrons / c.full_well_e
+        counts = np.clip(np.rint(signal * c.full_scale), 0, c.full_scale)
+        return counts.astype(np.uint8 if c.bit_depth == 8 else np.uint16)
