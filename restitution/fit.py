@@ -61,6 +61,9 @@ class FitSettings:
         Window-duration factors tried for the window-sensitivity part of ``e_n_err``.
     margin_factor : float
         The surface margin is also tried multiplied by this factor.
+    rest_window_s, rest_speed_m_s : float
+        A drop whose bridge never ruptures counts as stuck only when its smoothed speed
+        stays below ``rest_speed_m_s`` over the last ``rest_window_s`` of the track.
     """
 
     approach_window_s: float = 6.0e-3
@@ -72,6 +75,8 @@ class FitSettings:
     clip_sigma: float = 4.0
     window_factors: tuple[float, ...] = (0.6, 1.5)
     margin_factor: float = 2.0
+    rest_window_s: float = 2.0e-3
+    rest_speed_m_s: float = 0.02
 
     def __post_init__(self) -> None:
         for name in ("approach_window_s", "rebound_window_s", "surface_margin_m", "gravity_sigma_m_s2"):
@@ -344,7 +349,8 @@ def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
         raise FitError("no free-fall frames before the impact")
     approach = approach[t[approach] >= t[approach[-1]] - s.approach_window_s]
     if kin.dry:
-        after = np.flatnonzero(free[first_reach:]) + first_reach
+        # the deepest frame may lie on either side of the instant of contact: use neither
+        after = np.flatnonzero(free[first_reach + 1:]) + first_reach + 1
         if after.size == 0:
             raise FitError("no free rebound frames after the wall contact")
         rebound = _leading_run(free, int(after[0]))
@@ -353,6 +359,7 @@ def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
     if not np.isfinite(rupture_t):
         rupture_t, rupture_err = _rupture_from_bridge(table, free, first_reach)
     if not np.isfinite(rupture_t):
+        _require_rest(table, s)
         return _Windows(approach, np.array([], dtype=int), np.nan, np.nan)
     after = np.flatnonzero(free & (t > rupture_t))
     if after.size == 0:
@@ -360,6 +367,19 @@ def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
     rebound = _leading_run(free, int(after[0]))
     err = rupture_err if np.isfinite(rupture_err) else 0.0
     return _Windows(approach, _limit(rebound, t, s.rebound_window_s), rupture_t, err)
+
+
+def _require_rest(table: pd.DataFrame, s: FitSettings) -> None:
+    """A drop without rupture is stuck only if the track ends with the granule at rest."""
+    t = table["t_s"].to_numpy()
+    tail = t >= t[-1] - s.rest_window_s
+    speed = np.abs(table["v_m_s"].to_numpy()[tail])
+    if tail.sum() < 3 or not np.all(speed < s.rest_speed_m_s):
+        raise FitError(
+            f"no bridge rupture seen, but the granule is not at rest where the track ends "
+            f"(frame {int(table['frame'].iloc[-1])}, |v| up to {np.nanmax(speed):.3f} m/s): "
+            "the recording or the track ends too early to tell a rebound from sticking"
+        )
 
 
 def _limit(rebound: np.ndarray, t: np.ndarray, window_s: float) -> np.ndarray:

@@ -124,3 +124,85 @@ def make_drop(
         stuck=stuck,
     )
     return track, meta, truth
+
+
+@dataclass(frozen=True)
+class HermiteMotion:
+    """An impact motion for :func:`simulate.camera_compose.render_motion` with known truth.
+
+    Simulator time (0 at surface contact). Wet: constant deceleration from (x = 0, v) to
+    rest at 90 % of the film depth (never into the wall), then a monotone cubic up to the
+    rupture at ``x = -rupture_height_m`` with upward speed ``v_r_m_s``; a stuck drop stays
+    at rest in the film. Dry: the speed reverses to ``v_r_m_s`` at x = 0 within 1 us.
+    The bridge neck shrinks linearly from 0.8 R to 0.3 R while the granule is above the film.
+    """
+
+    v_m_s: float
+    v_r_m_s: float
+    layer_m: float
+    rupture_height_m: float
+    radius_m: float
+    stuck: bool = False
+
+    @property
+    def _depth_m(self) -> float:
+        return 0.9 * self.layer_m
+
+    @property
+    def _t_stop_s(self) -> float:
+        return 2.0 * self._depth_m / self.v_m_s
+
+    @property
+    def _rise_s(self) -> float:
+        # |v1| T / distance = 2 keeps the cubic monotone (no dip into the wall)
+        return 2.0 * (self._depth_m + self.rupture_height_m) / self.v_r_m_s
+
+    @property
+    def t_end_s(self) -> float:
+        if self.layer_m == 0:
+            return 1e-6
+        return self._t_stop_s + (2e-3 if self.stuck else self._rise_s)
+
+    @property
+    def t_wall_contact_s(self) -> float:
+        return 0.0 if self.layer_m == 0 else np.nan
+
+    @property
+    def t_wall_release_s(self) -> float:
+        return self.t_end_s if self.layer_m == 0 else np.nan
+
+    @property
+    def t_emerge_s(self) -> float:
+        return np.nan if (self.layer_m == 0 or self.stuck) else self._t_stop_s + 0.3 * self._rise_s
+
+    @property
+    def t_rupture_s(self) -> float:
+        return np.nan if (self.layer_m == 0 or self.stuck) else self.t_end_s
+
+    def sol(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        if self.layer_m == 0:
+            return np.vstack([np.zeros_like(t), np.where(t <= 0, self.v_m_s, -self.v_r_m_s)])
+        ts, d = self._t_stop_s, self._depth_m
+        decel = self.v_m_s / ts
+        tc = np.clip(t, 0, ts)
+        x = self.v_m_s * tc - 0.5 * decel * tc**2
+        v = np.where(t <= ts, self.v_m_s - decel * tc, 0.0)
+        if not self.stuck:
+            tau = np.clip(t - ts, 0, self._rise_s)
+            T = self._rise_s
+            rise = t > ts
+            xr = _hermite(tau, T, d, 0.0, -self.rupture_height_m, -self.v_r_m_s)
+            s_ = tau / T
+            vr = (d * (6 * s_**2 - 6 * s_) - self.rupture_height_m * (-6 * s_**2 + 6 * s_)) / T \
+                - self.v_r_m_s * (3 * s_**2 - 2 * s_)
+            x, v = np.where(rise, xr, x), np.where(rise, vr, v)
+        return np.vstack([x, v])
+
+    def neck_radius_m(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        if self.layer_m == 0 or self.stuck:
+            return np.full_like(t, np.nan)
+        x = self.sol(t)[0]
+        frac = np.clip((t - self._t_stop_s) / self._rise_s, 0, 1)
+        return np.where((x < 0) & (t > self._t_stop_s), self.radius_m * (0.8 - 0.5 * frac), np.nan)

@@ -1,0 +1,112 @@
+"""Synthetic camera -> recording files -> tracker -> fits -> drops.csv, against the truth.
+
+Fast subset (default): 8 drops over dry, thin, thick and sticking conditions, rendered by
+:func:`simulate.camera_compose.render_motion` from motions with exactly known v, v_R
+(rest_synthetic.HermiteMotion), written as AVI with sidecars and run through
+:func:`restitution.batch.process_recordings` (the code path of `wetimpact process`).
+Slow: a 50-drop condition of the paper's case through the real simulator
+(:func:`simulate.camera.render_batch`).
+
+Tolerances are the issue's: median |e_n - e_true| <= 0.005, 95th percentile <= 0.015
+(over 8 drops the maximum is used, which is stricter), |v - v_true| / v_true <= 0.5 %,
+stuck classification exact, and the batch mean within its 95 % CI of the true mean.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from rest_synthetic import HermiteMotion
+
+from restitution.batch import ProcessSettings, process_recordings
+
+R_M = 0.875e-3
+#: (name, layer m, v m/s, e_n, rupture height m, stuck)
+DROPS = [
+    ("dry_a", 0.0, 2.36, 0.735, 0.0, False),
+    ("dry_b", 0.0, 1.00, 0.720, 0.0, False),
+    ("thin_a", 100e-6, 2.36, 0.62, 1.4e-3, False),
+    ("thin_b", 200e-6, 2.40, 0.48, 1.8e-3, False),
+    ("thick_a", 500e-6, 2.36, 0.22, 2.5e-3, False),
+    ("thick_b", 700e-6, 2.30, 0.12, 2.2e-3, False),
+    ("stuck_a", 800e-6, 2.36, 0.0, 0.0, True),
+    ("stuck_b", 1000e-6, 1.00, 0.0, 0.0, True),
+]
+
+
+def _render(folder: Path) -> dict[str, dict]:
+    from simulate.camera import write_drop
+    from simulate.camera_compose import DropSpec, render_motion
+    from simulate.camera_settings import CameraSettings
+
+    # 12 approach frames leave room for a 1 mm film in the default 512-row view
+    camera = CameraSettings(approach_frames=12)
+    truth = {}
+    for k, (name, layer, v, e_n, height, stuck) in enumerate(DROPS):
+        motion = HermiteMotion(v_m_s=v, v_r_m_s=e_n * v, layer_m=layer, rupture_height_m=height,
+                               radius_m=R_M, stuck=stuck)
+        spec = DropSpec(radius_m=R_M, layer_thickness_m=layer, v_impact_m_s=v,
+                        col_offset_m=(k - 4) * 2e-5, horizontal_velocity_m_s=0.01 * (-1) ** k)
+        drop = render_motion(motion, spec, camera, seed=k)
+        sidecar = {"fps": camera.fps, "mm_per_px": camera.mm_per_px, "granule_diameter_mm": 1.75,
+                   "layer_thickness_mm": layer * 1e3, "condition": name.split("_")[0]}
+        write_drop(dataclasses.replace(drop, sidecar=sidecar), folder / name, fmt="avi")
+        truth[name] = {"e_n": e_n, "v": v, "stuck": stuck, "t_rupture_s": drop.summary["t_rupture_s"],
+                       "rupture_height_m": height}
+    return truth
+
+
+def test_process_recovers_the_truth_across_conditions(tmp_path: Path) -> None:
+    (tmp_path / "recs").mkdir()
+    truth = _render(tmp_path / "recs")
+    result = process_recordings([tmp_path / "recs"], tmp_path / "out", ProcessSettings(figures=False))
+    drops = result.drops.set_index("video")
+    assert result.failures == []
+    err, pulls = [], []
+    for name, t in truth.items():
+        row = drops.loc[name]
+        assert bool(row["stuck"]) == t["stuck"], name
+        assert abs(row["v_impact_m_s"] / t["v"] - 1) <= 0.005, name
+        err.append(abs(row["e_n"] - t["e_n"]))
+        if not t["stuck"]:
+            pulls.append((row["e_n"] - t["e_n"]) / row["e_n_err"])
+        if not t["stuck"] and t["rupture_height_m"] > 0:
+            # the tracker's rupture frame is within one frame: height within v_R / fps
+            assert row["rupture_height_mm"] == pytest.approx(t["rupture_height_m"] * 1e3, abs=t["e_n"] * t["v"] / 4000 * 1e3 + 0.01)
+    assert np.median(err) <= 0.005
+    assert np.max(err) <= 0.015
+    # honest sigma: no drop off by more than 3 reported sigmas
+    assert np.max(np.abs(pulls)) <= 3.0
+
+
+@pytest.mark.slow
+def test_fifty_drop_condition_through_the_simulator(tmp_path: Path) -> None:
+    from simulate.camera import render_batch
+    from simulate.params import ImpactParams
+
+    params = ImpactParams.paper_default().replace(layer_thickness_m=200e-6)
+    paths = render_batch(params, 50, tmp_path / "recs", fmt="avi", seed=11)
+    result = process_recordings(paths, tmp_path / "out", ProcessSettings(figures=False), jobs=2)
+    drops = result.drops
+    truth = pd.DataFrame([json.loads(p.with_name(p.name.split(".")[0] + ".truth.json").read_text()) for p in paths])
+    assert result.failures == []
+    assert drops["stuck"].astype(bool).tolist() == truth["stuck"].astype(bool).tolist()
+    err = np.abs(drops["e_n"].to_numpy(float) - truth["e_n"].to_numpy(float))
+    assert np.median(err) <= 0.005
+    assert np.percentile(err, 95) <= 0.015
+    v_rel = np.abs(drops["v_impact_m_s"].to_numpy(float) / truth["v_impact_m_s"].to_numpy(float) - 1)
+    assert np.max(v_rel) <= 0.005
+    pulls = (drops["e_n"].to_numpy(float) - truth["e_n"].to_numpy(float)) / drops["e_n_err"].to_numpy(float)
+    assert np.std(pulls[np.isfinite(pulls)]) <= 1.2  # reported sigma not smaller than the real spread
+
+    from restitution.stats import per_condition
+
+    stats = per_condition(drops, ["layer_thickness_mm", "viscosity_mPas"])
+    assert len(stats) == 1
+    true_mean = truth["e_n"].mean()
+    assert stats.loc[0, "e_n_ci_low"] <= true_mean <= stats.loc[0, "e_n_ci_high"]
