@@ -1,0 +1,149 @@
+"""The liquid bridge of interval IV: toroidal meniscus between granule and film, Eq (2)-(3).
+
+Geometry (toroidal approximation, Orr et al. 1975; Lian et al. 1993). The granule of radius
+R hangs at height s (its lowest point above the film surface, s = -x). The bridge wets the
+granule up to the half central angle α (from the lowest point) with the receding contact
+angle Θ, and meets the film (the plane) with the angle Θ_w. The meridian is a circular arc:
+
+    R1 = (s + R (1 - cos α)) / (cos(Θ + α) + cos Θ_w)        meridional radius (concave)
+    R2 = R sin α - R1 (1 - sin(Θ + α))                         neck radius
+
+Forces on the granule (positive = down, towards the film), evaluated at the contact line on
+the granule (the "boundary" method, as in the paper):
+
+    F_t   = γ π d_p sin α sin(Θ + α)                           Eq (2)
+    F_cap = -Δp π R^2 sin^2 α,  Δp = γ (1/R2 - 1/R1)           Eq (3)
+
+At s = 0 and α -> 0 the sum tends to the Derjaguin limit 2 π R γ (cos Θ + cos Θ_w), i.e.
+4 π R γ cos Θ for equal angles.
+
+Film-withdrawal assumption (documented in docs/simulator.md): the film is a reservoir and
+the wetted line on the granule stays pinned at the widest circle wetted during penetration,
+cos α_w = 1 - min(h_s, R)/R, while the bridge stretches. That needs no volume constraint,
+is closed-form (cheap inside the integrator) and gives R2(s) for the camera. The toroidal
+boundary force turns repulsive as the neck thins; the bridge is taken to have ruptured by
+then (:func:`attraction_limit_height`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from simulate.forces import Real
+
+#: contact angle of the bridge on the film (rad): the bridge merges smoothly into the film
+FILM_ANGLE_RAD = 0.0
+
+
+@dataclass(frozen=True)
+class BridgeGeometry:
+    """Fixed part of the toroidal bridge: granule radius, wetted angle and contact angles.
+
+    Parameters
+    ----------
+    radius_m : float
+        Granule radius R (m).
+    wetted_angle_rad : float
+        Half central angle α of the wetted line on the granule (rad), in (0, π/2].
+    contact_angle_rad : float
+        Contact angle Θ on the granule (rad), in [0, π/2).
+    film_angle_rad : float
+        Contact angle Θ_w on the film/plane (rad).
+    surface_tension_n_m : float
+        γ (N/m).
+    """
+
+    radius_m: float
+    wetted_angle_rad: float
+    contact_angle_rad: float
+    surface_tension_n_m: float
+    film_angle_rad: float = FILM_ANGLE_RAD
+
+    @property
+    def _sin_a(self) -> float:
+        return math.sin(self.wetted_angle_rad)
+
+    def meridional_radius_m(self, height_m: Real) -> Real:
+        """R1(s), the concave meridional radius of the meniscus (m)."""
+        a, th = self.wetted_angle_rad, self.contact_angle_rad
+        return (height_m + self.radius_m * (1.0 - math.cos(a))) / (
+            math.cos(th + a) + math.cos(self.film_angle_rad))
+
+    def neck_radius_m(self, height_m: Real) -> Real:
+        """R2(s), the radius of the bridge's neck (m); may turn negative past pinch-off."""
+        a, th = self.wetted_angle_rad, self.contact_angle_rad
+        return self.radius_m * self._sin_a - self.meridional_radius_m(height_m) * (
+            1.0 - math.sin(th + a))
+
+    def surface_tension_force(self) -> float:
+        """F_t of Eq (2) at the pinned contact line (N, downward); independent of s."""
+        a, th = self.wetted_angle_rad, self.contact_angle_rad
+        return 2.0 * math.pi * self.radius_m * self.surface_tension_n_m * self._sin_a * math.sin(
+            th + a)
+
+    def capillary_pressure_force(self, height_m: Real) -> Real:
+        """F_cap of Eq (3), -Δp π R^2 sin^2 α with Δp = γ (1/R2 - 1/R1) (N, downward)."""
+        r1 = self.meridional_radius_m(height_m)
+        r2 = self.neck_radius_m(height_m)
+        area = math.pi * (self.radius_m * self._sin_a) ** 2
+        return self.surface_tension_n_m * (1.0 / r1 - 1.0 / r2) * area
+
+    def total_force(self, height_m: Real) -> Real:
+        """F_t + F_cap (N, downward = attraction towards the film)."""
+        return self.surface_tension_force() + self.capillary_pressure_force(height_m)
+
+    def pinch_height_m(self) -> float:
+        """Height s at which the toroidal neck radius R2 reaches zero (m); inf if never."""
+        a, th = self.wetted_angle_rad, self.contact_angle_rad
+        slope = (1.0 - math.sin(th + a)) / (math.cos(th + a) + math.cos(self.film_angle_rad))
+        if slope <= 0.0:
+            return math.inf
+        return self.radius_m * self._sin_a / slope - self.radius_m * (1.0 - math.cos(a))
+
+
+def pinned_wetted_angle(layer_thickness_m: float, radius_m: float) -> float:
+    """α_w, the widest wetted circle during penetration: cos α_w = 1 - min(h_s, R)/R (rad)."""
+    return math.acos(1.0 - min(layer_thickness_m, radius_m) / radius_m)
+
+
+def attraction_limit_height(geometry: BridgeGeometry) -> float:
+    """Largest height (m) up to which the toroidal bridge still attracts the granule.
+
+    Beyond it the boundary-method force of a thinning neck turns repulsive, which a real
+    pendular bridge never does: the bridge is taken to have broken there. Returns the root
+    of F_t + F_cap = 0 on (0, pinch height), or inf when the force stays attractive
+    (it then holds up to pinch-off, which is returned instead when finite).
+    """
+    pinch = geometry.pinch_height_m()
+    upper = pinch if math.isfinite(pinch) else 100.0 * geometry.radius_m
+    if upper <= 0.0:
+        return 0.0
+    # just below the pinch the force is dominated by -γ/R2 -> -inf (repulsive)
+    top = upper * (1.0 - 1e-9)
+    if geometry.total_force(0.0) <= 0.0:
+        return 0.0
+    if geometry.total_force(top) > 0.0:
+        return pinch
+    return float(brentq(geometry.total_force, 0.0, top, xtol=1e-12, rtol=1e-12))
+
+
+def bridge_force_at_contact_limit(radius_m: float, surface_tension_n_m: float,
+                                  contact_angle_rad: float,
+                                  film_angle_rad: float | None = None) -> float:
+    """Derjaguin limit of the sphere-plane bridge force at zero gap, 2πRγ(cos Θ + cos Θ_w) (N).
+
+    With ``film_angle_rad`` None the plane has the same angle as the sphere: 4 π R γ cos Θ.
+    """
+    theta_w = contact_angle_rad if film_angle_rad is None else film_angle_rad
+    return 2.0 * math.pi * radius_m * surface_tension_n_m * (
+        math.cos(contact_angle_rad) + math.cos(theta_w))
+
+
+def neck_radius_series(geometry: BridgeGeometry, height_m: np.ndarray) -> np.ndarray:
+    """R2 over an array of heights, NaN where the neck has closed (m)."""
+    r2 = np.asarray(geometry.neck_radius_m(np.asarray(height_m, dtype=float)), dtype=float)
+    return np.where(r2 > 0.0, r2, np.nan)

@@ -1,0 +1,205 @@
+"""The driver: integrate one impact segment by segment (:func:`simulate_impact`).
+
+Each segment (:mod:`simulate.phases`) is integrated by the float-only Dormand-Prince 5(4)
+stepper (:mod:`simulate.stepper`) until its first exit event; the event names the next
+segment or the outcome. Work is bounded: ``numerics.max_steps`` steps over the whole impact
+and ``numerics.max_time_s`` of simulated time, so a call never hangs; failure is reported
+as ``status = -1`` on the result, not raised.
+
+Examples
+--------
+>>> from simulate.params import ImpactParams
+>>> r = simulate_impact(ImpactParams.paper_default().replace(layer_thickness_m=0.0))
+>>> round(r.e_n, 3)
+0.738
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from simulate.energy import SegmentRecord, ledger
+from simulate.params import ImpactParams
+from simulate.phases import (OUTCOMES, PHASES, SEGMENTS, ImpactSetup, acceleration,
+                             build_setup, exit_events)
+from simulate.results import STATUS_MESSAGES, DenseTrajectory, PhaseSpan, SimulationResult
+from simulate.stepper import integrate_segment
+
+
+def simulate_impact(params: ImpactParams) -> SimulationResult:
+    """Simulate one granule impact on a (wet) wall, paper Eq (1)-(11).
+
+    Parameters
+    ----------
+    params : ImpactParams
+        All inputs (SI); see :meth:`ImpactParams.paper_default`.
+
+    Returns
+    -------
+    SimulationResult
+        e_n, stuck flag, event times, dense solution, energy ledger, solver statistics.
+    """
+    if not isinstance(params, ImpactParams):
+        raise TypeError(f"simulate_impact expects ImpactParams, got {type(params).__name__}")
+    setup = build_setup(params)
+    records, outcome, failure = _run_segments(setup)
+    return _assemble(setup, records, outcome, failure)
+
+
+def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
+    """Chain the segments; returns the records, the outcome and a failure text ("" if none)."""
+    num = setup.params.numerics
+    v_impact = setup.params.impact_velocity_m_s
+    name = setup.first_segment()
+    t, x, v = 0.0, 0.0, v_impact
+    records: list[SegmentRecord] = []
+    steps_left = num.max_steps
+    while True:
+        spec = SEGMENTS[name]
+        if spec.name == "bridge" and setup.rupture_height_m <= 0.0:
+            return records, "rebound", ""  # no bridge can form: rupture at the surface
+        origin = setup.origin_m(spec)
+        y = x - origin
+        scale = setup.length_scale_m(spec)
+        run = integrate_segment(
+            acceleration(setup, spec), t, y, v, events=exit_events(setup, spec),
+            t_stop=num.max_time_s, rtol=num.rtol, atol_y=num.rtol * scale,
+            atol_v=num.rtol * v_impact, first_step=_first_step(setup, spec.phase, y, v, scale),
+            max_steps=steps_left)
+        records.append(SegmentRecord(spec, origin, run))
+        steps_left -= run.nsteps + run.nrejected
+        if run.status == "time_limit":
+            return records, "stuck", ""
+        if run.status != "event":
+            return records, "stuck", (f"{run.status} in segment {spec.name} at t = "
+                                      f"{run.t_end:.6g} s")
+        nxt = dict(spec.exits)[run.event]  # type: ignore[index]
+        if nxt in OUTCOMES:
+            return records, nxt, ""
+        name, t, x, v = nxt, run.t_end, origin + run.y_end, run.v_end
+
+
+def _first_step(setup: ImpactSetup, phase: str, y: float, v: float, scale: float) -> float:
+    """Initial step of a segment (s).
+
+    At first wall contact the Tsuji term makes v(t) = v0 - K t^1.25 + ..., which no
+    polynomial step represents and whose error the embedded estimate misjudges on a step
+    starting at t = 0: that step must be small enough that its true error,
+    ~ α_d (h/T)^1.25 v0 (T = overlap scale / v0), is below rtol. Elsewhere a tenth of the
+    time to cross the segment's length scale, which the controller adapts in a few steps;
+    at first touch of the film the surface tension's sqrt(x) start is treated like the
+    contact's.
+    """
+    speed = max(abs(v), setup.rest_speed_m_s, 1e-12)
+    rtol = setup.params.numerics.rtol
+    if phase == "contact":
+        singular = (rtol / max(setup.damping_alpha, 1e-3)) ** 0.8
+        return 0.1 * min(singular, 1e-2) * scale / speed
+    usual = 0.1 * max(abs(y), scale) / speed
+    if phase == "penetration" and y == -setup.layer_m and setup.enabled("surface_tension"):
+        # F_t ~ 2 π R γ sqrt(2 x / R) at first touch: Δv error ~ (F/m) h (v h / R)^0.5
+        p = setup.params
+        force = 2.0 * math.pi * setup.radius_m * max(p.liquid.surface_tension_n_m, 1e-12)
+        accel = force / setup.mass_kg * math.sqrt(2.0 * speed / setup.radius_m)
+        return min(usual, 0.1 * (rtol * speed / accel) ** (2.0 / 3.0))
+    return usual
+
+
+def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
+              failure: str) -> SimulationResult:
+    params = setup.params
+    m = setup.mass_kg
+    v_impact = params.impact_velocity_m_s
+    last = records[-1].run
+    stuck = outcome == "stuck"
+    v_rebound = 0.0 if stuck else max(-last.v_end, 0.0)
+    status = -1 if failure else (1 if stuck else 0)
+    t_events: dict[str, float] = {}
+    spans: list[PhaseSpan] = []
+    for rec in records:
+        event = rec.run.event or rec.run.status
+        t_events.setdefault(event, rec.run.t_end)
+        t0 = rec.run.t_start[0] if rec.run.t_start else rec.run.t_end
+        if spans and spans[-1].phase == rec.spec.phase:
+            spans[-1] = PhaseSpan(rec.spec.phase, spans[-1].t_start_s, rec.run.t_end, event)
+        else:
+            spans.append(PhaseSpan(rec.spec.phase, t0, rec.run.t_end, event))
+    energy, balance = ledger(setup, records)
+    gravity_work = float(energy.loc[energy["force"] == "gravity", "work_j"].sum())
+    ke0 = 0.5 * m * v_impact**2
+    ke_r = 0.5 * m * v_rebound**2
+    rupture_t = t_events.get("rupture", math.nan) if not stuck else math.nan
+    if not stuck and setup.dry:
+        rupture_t = math.nan
+    surface_t = t_events.get("surface", math.nan)
+    ruptured = not stuck and not setup.dry
+    if ruptured and math.isnan(rupture_t):
+        rupture_t = surface_t  # the bridge could not form at all (toroidal limit 0)
+    residual = float(balance["residual_j"].iloc[-1]) if len(balance) else 0.0
+    message = failure or (STATUS_MESSAGES[status] + (
+        f" ({records[-1].run.event or records[-1].run.status} in {records[-1].spec.name})"
+        if stuck else ""))
+    return SimulationResult(
+        params=params, e_n=v_rebound / v_impact, stuck=stuck, v_impact_m_s=v_impact,
+        v_rebound_m_s=v_rebound,
+        t_wall_contact_s=t_events.get("wall_contact", 0.0 if setup.dry else math.nan),
+        t_wall_release_s=t_events.get("release", math.nan),
+        t_emerge_s=surface_t if not setup.dry else math.nan,
+        t_rupture_s=rupture_t,
+        rupture_height_m=setup.rupture_height_m if ruptured else math.nan,
+        rupture_reason=setup.rupture_reason if ruptured else "",
+        t_end_s=last.t_end, max_overlap_m=_max_overlap(records), phases=tuple(spans),
+        t_events=t_events, energy=energy, energy_balance=balance, energy_residual_j=residual,
+        kinetic_impact_j=ke0, kinetic_rebound_j=ke_r, potential_gain_j=-gravity_work,
+        dissipated_total_j=ke0 - ke_r + gravity_work, status=status, message=message,
+        nfev=sum(r.run.nfev for r in records), nsteps=sum(r.run.nsteps for r in records),
+        nrejected=sum(r.run.nrejected for r in records), dense=_dense(records),
+        bridge_geometry=setup.bridge)
+
+
+def _dense(records: list[SegmentRecord]) -> DenseTrajectory:
+    parts = {k: [] for k in ("t", "h", "se", "x0", "v0", "qx", "qv", "ph")}
+    for rec in records:
+        run = rec.run
+        n = len(run.t_start)
+        if n == 0:
+            continue
+        h = np.asarray(run.h)
+        se = np.ones(n)
+        se[-1] = (run.t_end - run.t_start[-1]) / h[-1]
+        parts["t"].append(np.asarray(run.t_start))
+        parts["h"].append(h)
+        parts["se"].append(se)
+        parts["x0"].append(np.asarray(run.y0) + rec.origin_m)
+        parts["v0"].append(np.asarray(run.v0))
+        parts["qx"].append(np.asarray(run.qy))
+        parts["qv"].append(np.asarray(run.qv))
+        parts["ph"].append(np.full(n, PHASES.index(rec.spec.phase)))
+    if not parts["t"]:
+        empty = np.zeros(0)
+        return DenseTrajectory(empty, empty, empty, empty, empty, np.zeros((0, 4)),
+                               np.zeros((0, 4)), np.zeros(0, dtype=int), 0.0)
+    cat = {k: np.concatenate(v) for k, v in parts.items()}
+    return DenseTrajectory(cat["t"], cat["h"], cat["se"], cat["x0"], cat["v0"], cat["qx"],
+                           cat["qv"], cat["ph"], records[-1].run.t_end)
+
+
+def _max_overlap(records: list[SegmentRecord]) -> float:
+    """Largest overlap x_c in contact, located where v changes sign on the dense output."""
+    best = math.nan
+    for rec in records:
+        if rec.spec.phase != "contact":
+            continue
+        run = rec.run
+        for i in range(len(run.t_start)):
+            h, q, y0, v0 = run.h[i], run.qv[i], run.y0[i], run.v0[i]
+            v_at = (lambda s: v0 + h * s * (q[0] + s * (q[1] + s * (q[2] + s * q[3]))))
+            if v_at(0.0) > 0.0 >= v_at(1.0):
+                s_max = brentq(v_at, 0.0, 1.0, xtol=1e-14)
+                qy = run.qy[i]
+                best = y0 + h * s_max * (qy[0] + s_max * (qy[1] + s_max * (qy[2] + s_max * qy[3])))
+                break
+    return best

@@ -1,0 +1,280 @@
+"""The four impact intervals as data: active forces, exit events and the state map.
+
+An impact is a chain of *segments*. Each belongs to one of the paper's intervals (phase
+``penetration`` I, ``contact`` II, ``emergence`` III, ``bridge`` IV), integrates a smooth
+right-hand side with only the forces that can act there, and ends at the first of its exit
+events, which names the next segment or the outcome (``rebound``, ``stuck``). Below the
+lubrication cut-off gap the film is not a continuous lubricating layer, so intervals I and
+III are split there into a lubricated and a below-cut-off segment (Eq 9 is switched off; it
+would otherwise be a jump inside a step).
+
+State map: a segment integrates y = x - origin. Intervals I-III use origin h_s, so y is
+minus the gap in the film and the overlap x_c in contact (small near the wall, where the
+relative tolerance must bite); interval IV uses origin 0, so y = -s (s: height above the film).
+
+A dry impact (h_s = 0) runs only gravity + contact and a free flight back to x = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from simulate import forces as F
+from simulate.bridge import BridgeGeometry, attraction_limit_height, pinned_wetted_angle
+from simulate.params import ImpactParams
+from simulate.rupture import entrained_volume_m3, rupture_height
+from simulate.stepper import Event
+from simulate.tsuji import damping_from_restitution
+
+PHASES = ("penetration", "contact", "emergence", "bridge")
+OUTCOMES = ("rebound", "stuck")
+
+#: a force as a function f(y, v) of the local state (N), or a float when it is constant
+ForceTerm = Callable[..., object] | float
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """One smooth piece of an interval.
+
+    Parameters
+    ----------
+    name : str
+        Segment name (unique).
+    phase : str
+        The paper's interval it belongs to (one of :data:`PHASES`).
+    forces : tuple of str
+        Ledger names of the forces that act (see :data:`FORCE_LEDGER`).
+    exits : tuple of (event, next) pairs
+        Exit events in the order they are checked and the next segment or outcome.
+    """
+
+    name: str
+    phase: str
+    forces: tuple[str, ...]
+    exits: tuple[tuple[str, str], ...]
+
+
+#: ledger force name -> the parameter name in :data:`simulate.params.FORCE_NAMES` switching it
+FORCE_LEDGER = {
+    "gravity": "gravity",
+    "buoyancy": "buoyancy",
+    "surface_tension": "surface_tension",
+    "drag": "drag",
+    "contact_elastic": "contact",
+    "contact_damping": "contact",
+    "lubrication": "lubrication",
+    "capillary_pressure": "capillary_pressure",
+    "liquid_gravity": "liquid_gravity",
+}
+
+_FILM = ("gravity", "buoyancy", "surface_tension", "drag")
+SEGMENTS: dict[str, SegmentSpec] = {s.name: s for s in (
+    SegmentSpec("penetration_lubricated", "penetration", _FILM + ("lubrication",),
+                (("cutoff", "penetration_below_cutoff"), ("rest", "stuck"))),
+    SegmentSpec("penetration_below_cutoff", "penetration", _FILM,
+                (("wall_contact", "contact"), ("rest", "stuck"))),
+    SegmentSpec("contact", "contact",
+                ("gravity", "buoyancy", "drag", "contact_elastic", "contact_damping"),
+                (("release", "emergence_below_cutoff"),)),
+    SegmentSpec("emergence_below_cutoff", "emergence", _FILM,
+                (("surface", "bridge"), ("cutoff", "emergence_lubricated"), ("rest", "stuck"))),
+    SegmentSpec("emergence_lubricated", "emergence", _FILM + ("lubrication",),
+                (("surface", "bridge"), ("rest", "stuck"))),
+    SegmentSpec("bridge", "bridge",
+                ("gravity", "surface_tension", "capillary_pressure", "liquid_gravity"),
+                (("rupture", "rebound"), ("apex", "stuck"))),
+    # dry wall: contact and the free flight back to x = 0
+    SegmentSpec("dry_contact", "contact", ("gravity", "contact_elastic", "contact_damping"),
+                (("release", "dry_flight"),)),
+    SegmentSpec("dry_flight", "emergence", ("gravity",),
+                (("surface", "rebound"), ("apex", "stuck"))),
+)}
+
+
+@dataclass(frozen=True)
+class ImpactSetup:
+    """Constants of one impact derived once from :class:`ImpactParams` (SI)."""
+
+    params: ImpactParams
+    mass_kg: float
+    radius_m: float
+    stiffness_n_m1_5: float
+    damping_alpha: float
+    damping_n_s_m1_25: float
+    layer_m: float
+    cutoff_m: float
+    rest_speed_m_s: float
+    bridge: BridgeGeometry | None
+    rupture_height_m: float
+    rupture_reason: str
+    carried_volume_m3: float
+    hertz_overlap_m: float
+
+    @property
+    def dry(self) -> bool:
+        """True for a dry wall."""
+        return self.layer_m == 0.0
+
+    def enabled(self, ledger_name: str) -> bool:
+        """Whether a ledger force is switched on by the parameters."""
+        if self.params.gravity_m_s2 == 0.0 and ledger_name in (
+                "gravity", "buoyancy", "liquid_gravity"):
+            return False
+        if self.params.liquid.surface_tension_n_m == 0.0 and ledger_name in (
+                "surface_tension", "capillary_pressure"):
+            return False
+        return FORCE_LEDGER[ledger_name] not in self.params.disabled_forces
+
+    def first_segment(self) -> str:
+        """Name of the segment the impact starts in (t = 0, x = 0)."""
+        if self.dry:
+            return "dry_contact"
+        if self.layer_m > self.cutoff_m and self.enabled("lubrication"):
+            return "penetration_lubricated"
+        return "penetration_below_cutoff"
+
+    def origin_m(self, segment: SegmentSpec) -> float:
+        """x of the segment's local y = 0 (m)."""
+        return 0.0 if segment.phase == "bridge" else self.layer_m
+
+    def length_scale_m(self, segment: SegmentSpec) -> float:
+        """Length resolved by the absolute position tolerance of a segment (m)."""
+        if segment.phase == "contact":
+            return self.hertz_overlap_m
+        if segment.phase == "bridge":
+            return self.radius_m
+        return min(self.cutoff_m, self.radius_m)
+
+
+def build_setup(params: ImpactParams) -> ImpactSetup:
+    """Derive the per-impact constants (mass, k'_el, α_d, bridge geometry, rupture height)."""
+    granule, contact = params.granule, params.contact
+    mass, radius = granule.mass_kg, granule.radius_m
+    k = contact.stiffness_n_m1_5
+    if k is None:
+        k = F.hertz_stiffness(contact.youngs_modulus_pa, contact.poisson_ratio, radius)
+    alpha = contact.damping_alpha
+    if alpha is None:
+        alpha = damping_from_restitution(contact.dry_restitution, contact.end_rule)
+    h_s = params.layer.thickness_m
+    v0 = params.impact_velocity_m_s
+    bridge = None
+    rupture_m, reason = math.nan, "dry"
+    if h_s > 0.0:
+        bridge = BridgeGeometry(radius, pinned_wetted_angle(h_s, radius),
+                                params.liquid.receding_angle_rad,
+                                params.liquid.surface_tension_n_m)
+        limit = attraction_limit_height(bridge) if params.liquid.surface_tension_n_m > 0.0 \
+            and "capillary_pressure" not in params.disabled_forces else math.inf
+        rupture_m, reason = rupture_height(params, limit)
+    return ImpactSetup(
+        params=params, mass_kg=mass, radius_m=radius, stiffness_n_m1_5=k,
+        damping_alpha=alpha, damping_n_s_m1_25=F.damping_constant(alpha, mass, k),
+        layer_m=h_s, cutoff_m=params.layer.lubrication_cutoff_m,
+        rest_speed_m_s=params.numerics.rest_fraction * v0,
+        bridge=bridge, rupture_height_m=rupture_m, rupture_reason=reason,
+        carried_volume_m3=entrained_volume_m3(params) if h_s > 0.0 else 0.0,
+        hertz_overlap_m=(5.0 * mass * v0 * v0 / (4.0 * k)) ** 0.4)
+
+
+def force_terms(setup: ImpactSetup, segment: SegmentSpec) -> dict[str, ForceTerm]:
+    """The segment's active forces as functions f(y, v) of the local state (N).
+
+    They accept floats or arrays; a constant force is given as its value (a float).
+    """
+    p = setup.params
+    liq = p.liquid
+    g, R, m = p.gravity_m_s2, setup.radius_m, setup.mass_kg
+    k, c = setup.stiffness_n_m1_5, setup.damping_n_s_m1_25
+    theta = liq.advancing_angle_rad if segment.phase == "penetration" else liq.receding_angle_rad
+    origin = setup.origin_m(segment)
+    terms: dict[str, ForceTerm] = {}
+    for name in segment.forces:
+        if not setup.enabled(name):
+            continue
+        if name == "gravity":
+            terms[name] = F.particle_gravity(m, g)
+        elif name == "buoyancy":
+            terms[name] = lambda y, v: F.buoyancy(origin + y, R, liq.density_kg_m3, g)
+        elif name == "surface_tension" and segment.phase == "bridge":
+            assert setup.bridge is not None
+            terms[name] = setup.bridge.surface_tension_force()
+        elif name == "surface_tension":
+            terms[name] = lambda y, v: F.surface_tension(origin + y, R, liq.surface_tension_n_m,
+                                                         theta)
+        elif name == "drag":
+            terms[name] = lambda y, v: F.drag(origin + y, v, R, liq.density_kg_m3,
+                                              liq.viscosity_pa_s)
+        elif name == "contact_elastic":
+            terms[name] = lambda y, v: F.contact_elastic(y, k)
+        elif name == "contact_damping":
+            terms[name] = lambda y, v: F.contact_damping(y, v, c)
+        elif name == "lubrication":
+            terms[name] = lambda y, v: F.lubrication(-y, v, R, liq.viscosity_pa_s)
+        elif name == "capillary_pressure":
+            assert setup.bridge is not None
+            terms[name] = lambda y, v, b=setup.bridge: b.capillary_pressure_force(-y)
+        elif name == "liquid_gravity":
+            terms[name] = F.liquid_gravity(setup.carried_volume_m3, liq.density_kg_m3, g)
+    return terms
+
+
+def acceleration(setup: ImpactSetup, segment: SegmentSpec) -> Callable[[float, float], float]:
+    """a(y, v) = (sum of the segment's forces) / m_p (m/s^2), constants folded in."""
+    terms = force_terms(setup, segment)
+    constant = 0.0
+    variable = []
+    for f in terms.values():
+        if isinstance(f, float):
+            constant += f
+        else:
+            variable.append(f)
+    inv_m = 1.0 / setup.mass_kg
+    if not variable:
+        return lambda y, v: constant * inv_m
+    if len(variable) == 1:
+        (f1,) = variable
+        return lambda y, v: (constant + f1(y, v)) * inv_m  # type: ignore[operator]
+
+    def acc(y: float, v: float) -> float:
+        total = constant
+        for f in variable:
+            total += f(y, v)  # type: ignore[operator]
+        return total * inv_m
+
+    return acc
+
+
+def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
+    """The segment's exit events as :class:`simulate.stepper.Event` in local coordinates."""
+    h_s, h_r = setup.layer_m, setup.cutoff_m
+    v_rest = setup.rest_speed_m_s
+    ratio = setup.damping_n_s_m1_25 / setup.stiffness_n_m1_5
+    rule = setup.params.contact.end_rule
+    events: list[Event] = []
+    for name, _ in segment.exits:
+        if name == "cutoff":
+            direction = 1 if segment.phase == "penetration" else -1
+            events.append(Event(name, lambda y, v: y + h_r, direction))
+        elif name == "wall_contact":
+            events.append(Event(name, lambda y, v: y, 1))
+        elif name == "release" and rule == "force_zero":
+            # F_c = -x_c^0.25 (k x_c^1.25 + c v): zero when k x_c^1.25 + c v = 0
+            events.append(Event(name, lambda y, v: y * abs(y) ** 0.25 + ratio * v, -1))
+        elif name == "release":
+            events.append(Event(name, lambda y, v: y, -1))
+        elif name == "surface":
+            events.append(Event(name, lambda y, v: y + h_s, -1))
+        elif name == "rest":
+            events.append(Event(name, lambda y, v: abs(v) - v_rest, -1))
+        elif name == "rupture":
+            s_rup = setup.rupture_height_m
+            events.append(Event(name, lambda y, v: y + s_rup, -1))
+        elif name == "apex":
+            events.append(Event(name, lambda y, v: v, 1))
+        else:  # pragma: no cover - the table above is closed
+            raise KeyError(name)
+    return events

@@ -1,0 +1,222 @@
+"""The record of one simulated impact: :class:`SimulationResult` (frozen, SI).
+
+Times are from the instant the granule's lowest point reaches the film surface (t = 0,
+x = 0; for a dry wall that is wall contact). x is the paper's downward displacement.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from simulate.bridge import BridgeGeometry, neck_radius_series
+from simulate.params import ImpactParams
+from simulate.stepper import dense_increment
+
+STATUS_MESSAGES = {
+    0: "the bridge ruptured (or the dry granule left the wall): rebound",
+    1: "the granule stuck",
+    -1: "integration failed",
+}
+
+
+@dataclass(frozen=True)
+class PhaseSpan:
+    """One of the paper's intervals as it happened.
+
+    Parameters
+    ----------
+    phase : str
+        "penetration", "contact", "emergence" or "bridge".
+    t_start_s, t_end_s : float
+        Start and end (s).
+    exit_event : str
+        The event that ended it ("wall_contact", "release", "surface", "rupture", "rest",
+        "apex", "time_limit", ...).
+    """
+
+    phase: str
+    t_start_s: float
+    t_end_s: float
+    exit_event: str
+
+
+@dataclass(frozen=True)
+class DenseTrajectory:
+    """Piecewise quartic x(t), v(t) over all steps of all segments (internal storage).
+
+    Step i covers [t_start[i], t_start[i] + sigma_end[i] h[i]] with
+    x = x0 + h Σ_j qx[i, j] σ^(j+1), σ = (t - t_start[i]) / h[i]; likewise v.
+    """
+
+    t_start: np.ndarray
+    h: np.ndarray
+    sigma_end: np.ndarray
+    x0: np.ndarray
+    v0: np.ndarray
+    qx: np.ndarray
+    qv: np.ndarray
+    phase_index: np.ndarray
+    t_end: float
+
+    def evaluate(self, t: np.ndarray) -> np.ndarray:
+        """x and v at times t (rows x_m, v_m_s), NaN outside [0, t_end]."""
+        t = np.asarray(t, dtype=float)
+        flat = np.atleast_1d(t).ravel()
+        out = np.full((2, flat.size), np.nan)
+        if self.t_start.size == 0:
+            return out.reshape((2,) + t.shape)
+        span = max(self.t_end, 1e-300)
+        inside = (flat >= -1e-12 * span) & (flat <= self.t_end * (1.0 + 1e-12) + 1e-300)
+        idx = np.clip(np.searchsorted(self.t_start, flat[inside], side="right") - 1, 0,
+                      self.t_start.size - 1)
+        sigma = (flat[inside] - self.t_start[idx]) / self.h[idx]
+        sigma = np.clip(sigma, 0.0, self.sigma_end[idx])
+        out[0, inside] = self.x0[idx] + self.h[idx] * dense_increment(self.qx[idx], sigma)
+        out[1, inside] = self.v0[idx] + self.h[idx] * dense_increment(self.qv[idx], sigma)
+        return out.reshape((2,) + t.shape)
+
+    def phase_at(self, t: np.ndarray) -> np.ndarray:
+        """Index into :data:`simulate.phases.PHASES` of the interval at each time."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        idx = np.clip(np.searchsorted(self.t_start, t, side="right") - 1, 0,
+                      max(self.t_start.size - 1, 0))
+        return self.phase_index[idx] if self.t_start.size else np.zeros(t.shape, dtype=int)
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Outcome of :func:`simulate.integrate.simulate_impact`.
+
+    Attributes
+    ----------
+    params : ImpactParams
+        The inputs.
+    e_n : float
+        Normal restitution coefficient |v_R| / v, Eq (10): v at x = 0, v_R at bridge rupture
+        (x = -h_br,max); for a dry wall v_R is taken back at x = 0. 0 when stuck.
+    stuck : bool
+        True when the granule never reached rupture (came to rest in the film, fell back
+        in the bridge, or did not rupture within ``numerics.max_time_s``).
+    v_impact_m_s : float
+        Impact speed at x = 0 (m/s).
+    v_rebound_m_s : float
+        Rebound speed (upward, >= 0) at rupture (m/s); 0 when stuck.
+    t_wall_contact_s, t_wall_release_s, t_emerge_s, t_rupture_s : float
+        Wall contact, end of contact, return to the film surface (x = 0 going up), bridge
+        rupture (s); NaN if it did not happen.
+    rupture_height_m : float
+        Height of the lowest point above the film at rupture, -x (m); NaN if none.
+    rupture_reason : str
+        "rule" (the chosen rupture rule decided), "toroidal_limit" (the bridge stopped
+        attracting first), or "" when there was no rupture.
+    t_end_s : float
+        End of the simulated span (s).
+    max_overlap_m : float
+        Largest contact displacement x_c (m); NaN without contact.
+    phases : tuple of PhaseSpan
+        The intervals as they happened.
+    t_events : dict
+        Event name -> time (s) of every segment exit.
+    energy : pandas.DataFrame
+        Work of each force in each interval: columns ``phase``, ``force``, ``work_j``
+        (negative: taken from the granule), ``dissipated_j`` (= -work_j).
+    energy_balance : pandas.DataFrame
+        Per interval and ``"total"``: ``phase, t_start_s, t_end_s, kinetic_start_j,
+        kinetic_end_j, work_j, residual_j`` with residual = ΔE_kin - Σ work.
+    energy_residual_j : float
+        Residual of the whole impact (J).
+    kinetic_impact_j, kinetic_rebound_j, potential_gain_j, dissipated_total_j : float
+        The terms of Eq (11): E_kin, E_kin,R, ΔE_mgh,br (rise of the granule's potential
+        energy, = -work of gravity) and E_diss,tot = E_kin - E_kin,R - ΔE_mgh,br (J).
+    status : int
+        0 rebound, 1 stuck, -1 failure. ``success`` is status >= 0.
+    message : str
+    nfev, nsteps, nrejected : int
+        Solver statistics over all segments.
+    """
+
+    params: ImpactParams
+    e_n: float
+    stuck: bool
+    v_impact_m_s: float
+    v_rebound_m_s: float
+    t_wall_contact_s: float
+    t_wall_release_s: float
+    t_emerge_s: float
+    t_rupture_s: float
+    rupture_height_m: float
+    rupture_reason: str
+    t_end_s: float
+    max_overlap_m: float
+    phases: tuple[PhaseSpan, ...]
+    t_events: dict[str, float]
+    energy: pd.DataFrame
+    energy_balance: pd.DataFrame
+    energy_residual_j: float
+    kinetic_impact_j: float
+    kinetic_rebound_j: float
+    potential_gain_j: float
+    dissipated_total_j: float
+    status: int
+    message: str
+    nfev: int
+    nsteps: int
+    nrejected: int
+    dense: DenseTrajectory = field(repr=False)
+    bridge_geometry: BridgeGeometry | None = field(repr=False, default=None)
+
+    @property
+    def success(self) -> bool:
+        """True unless the integration failed."""
+        return self.status >= 0
+
+    def sol(self, t: Any) -> np.ndarray:
+        """Dense solution: rows x_m, v_m_s at times t (s), shape (2, n); NaN outside [0, t_end_s]."""
+        return self.dense.evaluate(np.atleast_1d(np.asarray(t, dtype=float)))
+
+    @property
+    def trajectory(self) -> pd.DataFrame:
+        """Step points of the solution: columns ``t_s, x_m, v_m_s, phase``."""
+        from simulate.phases import PHASES
+
+        d = self.dense
+        t = np.append(d.t_start, d.t_end)
+        xv = self.sol(t)
+        phase = np.append(d.phase_index, d.phase_index[-1:]) if d.phase_index.size else \
+            np.zeros(1, dtype=int)
+        return pd.DataFrame({"t_s": t, "x_m": xv[0], "v_m_s": xv[1],
+                             "phase": np.asarray(PHASES, dtype=object)[phase]})
+
+    def neck_radius_m(self, t: Any) -> np.ndarray:
+        """Neck radius of the toroidal bridge at times t (m); NaN where there is no bridge."""
+        from simulate.phases import PHASES
+
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.full(t.shape, np.nan)
+        if self.bridge_geometry is None or math.isnan(self.t_emerge_s):
+            return out
+        in_bridge = (t >= self.t_emerge_s) & (t <= self.t_end_s) & (
+            self.dense.phase_at(t) == PHASES.index("bridge"))
+        if np.any(in_bridge):
+            height = -self.sol(t[in_bridge])[0]
+            out[in_bridge] = neck_radius_series(self.bridge_geometry, np.maximum(height, 0.0))
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """The scalar outcomes as a plain dict (SI; for tables and JSON)."""
+        keys = ("e_n", "stuck", "v_impact_m_s", "v_rebound_m_s", "t_wall_contact_s",
+                "t_wall_release_s", "t_emerge_s", "t_rupture_s", "rupture_height_m",
+                "rupture_reason", "t_end_s", "max_overlap_m", "energy_residual_j",
+                "kinetic_impact_j", "kinetic_rebound_j", "potential_gain_j",
+                "dissipated_total_j", "status", "message", "nfev", "nsteps", "nrejected")
+        out = {k: getattr(self, k) for k in keys}
+        out["success"] = self.success
+        for k, v in out.items():
+            if isinstance(v, (np.floating, np.integer, np.bool_)):
+                out[k] = v.item()
+        return out

@@ -1,0 +1,291 @@
+"""Adaptive Dormand-Prince 5(4) for one smooth segment of x'' = a(x, x'), with events.
+
+Why not :func:`scipy.integrate.solve_ivp`: the state has two components, so NumPy's
+per-call overhead dominates there; this stepper works on plain floats (about 10x less work
+per step) and is otherwise the same method: the tableau, the embedded error estimate and
+the quartic dense output of scipy's ``RK45`` (Dormand & Prince 1980; Shampine 1986), error
+control in the weighted RMS norm with ``atol + rtol |y|`` per component, and events located
+on the dense output by Brent's method. Terminal events only: a segment ends at the first
+event, and the driver (:mod:`simulate.integrate`) starts the next one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+# Dormand-Prince 5(4) tableau (as scipy.integrate.RK45)
+C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
+A21 = 1 / 5
+A31, A32 = 3 / 40, 9 / 40
+A41, A42, A43 = 44 / 45, -56 / 15, 32 / 9
+A51, A52, A53, A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+A61, A62, A63, A64, A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+B1, B3, B4, B5, B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+E1, E3, E4, E5, E6, E7 = (-71 / 57600, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525,
+                          1 / 40)
+#: dense-output matrix P (rows: stages 1..7 without the zero stage-2 row; columns: σ^1..σ^4)
+P = (
+    (1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432),
+    (0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799),
+    (0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072),
+    (0.0, 127303824393 / 49829197408, -318862633887 / 49829197408,
+     701980252875 / 199316789632),
+    (0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844),
+    (0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423),
+)
+
+SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
+
+Acceleration = Callable[[float, float], float]
+
+
+@dataclass(frozen=True)
+class Event:
+    """A terminal event g(y, v) = 0 crossed in the given direction.
+
+    Parameters
+    ----------
+    name : str
+        Name reported when it fires.
+    func : callable
+        g(y, v) -> float, continuous in the segment.
+    direction : int
+        -1: fires when g falls through zero, +1: when it rises, 0: either.
+    """
+
+    name: str
+    func: Callable[[float, float], float]
+    direction: int
+
+
+@dataclass
+class SegmentRun:
+    """Steps of one segment: step starts, sizes, states and dense coefficients.
+
+    ``t_start[i]``, ``h[i]``, ``y0[i]``, ``v0[i]`` and the quartic coefficients
+    ``qy[i]``, ``qv[i]`` describe step i: y(t_start + σ h) = y0 + h Σ_j qy[i][j] σ^(j+1).
+    The last step may end early (at an event): ``t_end`` is the segment's end.
+    """
+
+    t_start: list[float] = field(default_factory=list)
+    h: list[float] = field(default_factory=list)
+    y0: list[float] = field(default_factory=list)
+    v0: list[float] = field(default_factory=list)
+    qy: list[tuple[float, float, float, float]] = field(default_factory=list)
+    qv: list[tuple[float, float, float, float]] = field(default_factory=list)
+    t_end: float = 0.0
+    y_end: float = 0.0
+    v_end: float = 0.0
+    event: str | None = None
+    status: str = "running"  # "event" | "time_limit" | "step_limit" | "failed"
+    nfev: int = 0
+    nsteps: int = 0
+    nrejected: int = 0
+    h_last: float = 0.0
+
+
+def dense_increment(q: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Σ_j q[..., j] σ^(j+1) for the quartic dense output (floats or arrays; times h to get Δy)."""
+    return sigma * (q[..., 0] + sigma * (q[..., 1] + sigma * (q[..., 2] + sigma * q[..., 3])))
+
+
+def _dense(y0: float, h: float, q: tuple[float, float, float, float], sigma: float) -> float:
+    return y0 + h * sigma * (q[0] + sigma * (q[1] + sigma * (q[2] + sigma * q[3])))
+
+
+def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
+                      events: Sequence[Event], t_stop: float, rtol: float, atol_y: float,
+                      atol_v: float, first_step: float, max_steps: int,
+                      max_step: float = math.inf) -> SegmentRun:
+    """Integrate y' = v, v' = acc(y, v) from t0 until the first event, t_stop or max_steps.
+
+    Parameters
+    ----------
+    acc : callable
+        acc(y, v) -> acceleration (m/s^2); y is the segment's local position (m).
+    t0, y0, v0 : float
+        Start time (s), position (m) and velocity (m/s).
+    events : sequence of Event
+        Terminal events; the earliest crossing ends the segment.
+    t_stop : float
+        Latest end time (s).
+    rtol : float
+        Relative tolerance.
+    atol_y, atol_v : float
+        Absolute tolerances of position (m) and velocity (m/s).
+    first_step : float
+        Initial step size (s).
+    max_steps : int
+        Bound on accepted + rejected steps.
+    max_step : float
+        Largest allowed step (s).
+
+    Returns
+    -------
+    SegmentRun
+    """
+    run = SegmentRun()
+    t, y, v = t0, y0, v0
+    a1 = acc(y, v)
+    run.nfev = 1
+    g_old = [ev.func(y, v) for ev in events]
+    h = min(first_step, max_step, t_stop - t0)
+    rejected_last = False
+    while True:
+        if run.nsteps + run.nrejected >= max_steps:
+            run.status = "step_limit"
+            break
+        if t >= t_stop:
+            run.status = "time_limit"
+            break
+        if h < 1e-14 * max(abs(t), 1e-12):
+            run.status = "failed"
+            break
+        h = min(h, t_stop - t, max_step)
+        y_new, v_new, a7, err_y, err_v, ky, kv = _dp_step(acc, y, v, a1, h)
+        run.nfev += 6
+        sc_y = atol_y + rtol * max(abs(y), abs(y_new))
+        sc_v = atol_v + rtol * max(abs(v), abs(v_new))
+        err = math.sqrt(0.5 * ((err_y / sc_y) ** 2 + (err_v / sc_v) ** 2))
+        if not math.isfinite(err) or not math.isfinite(a7):
+            run.nrejected += 1
+            h *= MIN_FACTOR
+            rejected_last = True
+            continue
+        if err > 1.0:
+            run.nrejected += 1
+            h *= max(MIN_FACTOR, SAFETY * err**-0.2)
+            rejected_last = True
+            continue
+        qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
+        run.nsteps += 1
+        t_new = t + h
+        hit = _first_event(events, g_old, y, v, h, qy, qv, y_new, v_new)
+        if hit is not None:
+            index, sigma, g_old_event = hit
+            ev = events[index]
+            if sigma < 1.0:
+                # re-take the step up to the event, so that no stage straddles a kink of the
+                # right-hand side there (film surface, end of contact); if the re-taken step
+                # stops short of the event, stretch it by the secant once more
+                g_full, h_full = ev.func(y_new, v_new), h
+                for _ in range(2):
+                    h = sigma * h_full
+                    y_new, v_new, _, _, _, ky, kv = _dp_step(acc, y, v, a1, h)
+                    run.nfev += 6
+                    qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
+                    g_end = ev.func(y_new, v_new)
+                    if _crossed(g_old_event, g_end, ev.direction) or g_end == g_full:
+                        break
+                    sigma += (1.0 - sigma) * g_end / (g_end - g_full)
+                sigma_end = 1.0
+                if _crossed(g_old_event, g_end, ev.direction) and g_end != 0.0:
+                    sigma_end = _locate(ev, y, v, h, qy, qv)
+                    y_new, v_new = _dense(y, h, qy, sigma_end), _dense(v, h, qv, sigma_end)
+            else:
+                sigma_end = 1.0
+            _store(run, t, h, y, v, qy, qv)
+            run.t_end, run.y_end, run.v_end = t + sigma_end * h, y_new, v_new
+            run.event = ev.name
+            run.status = "event"
+            run.h_last = h
+            return run
+        _store(run, t, h, y, v, qy, qv)
+        factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err**-0.2)
+        if rejected_last:
+            factor = min(factor, 1.0)
+        rejected_last = False
+        t, y, v, a1 = t_new, y_new, v_new, a7
+        h *= factor
+    run.t_end, run.y_end, run.v_end, run.h_last = t, y, v, h
+    return run
+
+
+def _dp_step(acc: Acceleration, y: float, v: float, a1: float, h: float) -> tuple[
+        float, float, float, float, float, tuple[float, ...], tuple[float, ...]]:
+    """One Dormand-Prince step: new state, FSAL acceleration, error estimates and stages."""
+    k1y, k1v = v, a1
+    y2 = y + h * A21 * k1y
+    v2 = v + h * A21 * k1v
+    k2v = acc(y2, v2)
+    y3 = y + h * (A31 * k1y + A32 * v2)
+    v3 = v + h * (A31 * k1v + A32 * k2v)
+    k3v = acc(y3, v3)
+    y4 = y + h * (A41 * k1y + A42 * v2 + A43 * v3)
+    v4 = v + h * (A41 * k1v + A42 * k2v + A43 * k3v)
+    k4v = acc(y4, v4)
+    y5 = y + h * (A51 * k1y + A52 * v2 + A53 * v3 + A54 * v4)
+    v5 = v + h * (A51 * k1v + A52 * k2v + A53 * k3v + A54 * k4v)
+    k5v = acc(y5, v5)
+    y6 = y + h * (A61 * k1y + A62 * v2 + A63 * v3 + A64 * v4 + A65 * v5)
+    v6 = v + h * (A61 * k1v + A62 * k2v + A63 * k3v + A64 * k4v + A65 * k5v)
+    k6v = acc(y6, v6)
+    y_new = y + h * (B1 * k1y + B3 * v3 + B4 * v4 + B5 * v5 + B6 * v6)
+    v_new = v + h * (B1 * k1v + B3 * k3v + B4 * k4v + B5 * k5v + B6 * k6v)
+    a7 = acc(y_new, v_new)
+    err_y = h * (E1 * k1y + E3 * v3 + E4 * v4 + E5 * v5 + E6 * v6 + E7 * v_new)
+    err_v = h * (E1 * k1v + E3 * k3v + E4 * k4v + E5 * k5v + E6 * k6v + E7 * a7)
+    return (y_new, v_new, a7, err_y, err_v, (k1y, v3, v4, v5, v6, v_new),
+            (k1v, k3v, k4v, k5v, k6v, a7))
+
+
+def _dense_coefficients(k: tuple[float, ...]) -> tuple[float, float, float, float]:
+    """Q = K^T P over the six non-zero stages (stage 2 has a zero row in P)."""
+    k1, k3, k4, k5, k6, k7 = k
+    return tuple(k1 * P[0][j] + k3 * P[1][j] + k4 * P[2][j] + k5 * P[3][j] + k6 * P[4][j]
+                 + k7 * P[5][j] for j in range(4))  # type: ignore[return-value]
+
+
+def _store(run: SegmentRun, t: float, h: float, y: float, v: float,
+           qy: tuple[float, float, float, float], qv: tuple[float, float, float, float]) -> None:
+    run.t_start.append(t)
+    run.h.append(h)
+    run.y0.append(y)
+    run.v0.append(v)
+    run.qy.append(qy)
+    run.qv.append(qv)
+
+
+def _crossed(g0: float, g1: float, direction: int) -> bool:
+    """Whether g went from g0 to g1 through zero in the event's direction."""
+    if direction < 0:
+        return g0 > 0.0 >= g1
+    if direction > 0:
+        return g0 < 0.0 <= g1
+    return g0 * g1 <= 0.0 and g0 != 0.0
+
+
+def _locate(ev: Event, y: float, v: float, h: float, qy: tuple[float, float, float, float],
+            qv: tuple[float, float, float, float]) -> float:
+    """σ in [0, 1] of the event's zero on the step's dense output (Brent's method)."""
+    def g_of_sigma(s: float) -> float:
+        return ev.func(_dense(y, h, qy, s), _dense(v, h, qv, s))
+
+    if g_of_sigma(0.0) * g_of_sigma(1.0) > 0.0:
+        return 1.0
+    return brentq(g_of_sigma, 0.0, 1.0, xtol=1e-15, rtol=1e-15)
+
+
+def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float, h: float,
+                 qy: tuple[float, float, float, float], qv: tuple[float, float, float, float],
+                 y_new: float, v_new: float) -> tuple[int, float, float] | None:
+    """Earliest event crossed in the step: (index, σ in (0, 1], g at the step start).
+
+    Updates ``g_old`` to the values at the step end.
+    """
+    best: tuple[int, float, float] | None = None
+    for i, ev in enumerate(events):
+        g_new = ev.func(y_new, v_new)
+        g0 = g_old[i]
+        g_old[i] = g_new
+        if not _crossed(g0, g_new, ev.direction):
+            continue
+        sigma = 1.0 if g_new == 0.0 else _locate(ev, y, v, h, qy, qv)
+        if best is None or sigma < best[1]:
+            best = (i, sigma, g0)
+    return best
