@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import math
 import re
 import shutil
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+
+from simulate.params import ImpactParams  # noqa: E402
 
 CHROMIUM_FLAGS = (
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -72,4 +77,93 @@ def make_results_folder(run_dir: Path) -> Path:
     save_line_figure(run_dir / "figures" / "stats_e_n_vs_layer.png")
     for video in ("thin_01", "thin_02", "thin_10"):
         save_line_figure(run_dir / "figures" / "drops" / f"{video}_fig7.png", size_in=(8.0, 6.0))
+    return run_dir
+
+
+@dataclass(frozen=True)
+class AnalyticResult:
+    """The few SimulationResult fields compare and model_fit read, from a closed form."""
+
+    e_n: float
+    stuck: bool
+    rupture_height_m: float
+    energy: pd.DataFrame
+    status: int = 0
+    message: str = "closed form"
+
+
+#: dry restitution of the closed-form model (simulator_anchors.md T1, zero-overlap end)
+E_DRY = 0.722625
+
+
+def lubrication_model(params: ImpactParams) -> AnalyticResult:
+    """Rigid-limit lubrication through the film (simulator_anchors.md T5, Davis/Ennis):
+
+    e = e_dry - (1 + e_dry) ln(h_s / h_r) / St with St = m v / (6 pi eta R^2); stuck when
+    e <= 0. Rupture height: the given one, or for "film_withdrawal" c V_cap(h_s)^(1/3).
+    A fast, exactly known stand-in for the simulator to test the fitting machinery against.
+    """
+    radius = params.granule.radius_m
+    stokes = params.granule.mass_kg * params.impact_velocity_m_s / (
+        6 * math.pi * params.liquid.viscosity_pa_s * radius**2)
+    h, h_r = params.layer.thickness_m, params.layer.lubrication_cutoff_m
+    e = E_DRY - (1 + E_DRY) * math.log(h / h_r) / stokes if h > h_r else E_DRY
+    stuck = e <= 0
+    if params.rupture.rule == "given":
+        height = params.rupture.height_m
+    else:
+        cap = math.pi * h**2 * (3 * radius - h) / 3
+        height = params.rupture.withdrawal_constant * cap ** (1 / 3)
+    work = pd.DataFrame({"phase": ["penetration", "contact"], "force": ["lubrication", "contact"],
+                         "work_j": [-1e-6 * h / 1e-3, -2e-6]})
+    work["dissipated_j"] = -work["work_j"]
+    return AnalyticResult(e_n=0.0 if stuck else e, stuck=stuck,
+                          rupture_height_m=math.nan if stuck else height, energy=work)
+
+
+#: frame rate of the hand-made track tables, Hz
+TRACK_FPS = 4000.0
+
+#: drop-to-drop offset of e_n in the hand-made results folders
+E_N_SCATTER = 0.002
+
+
+def make_simulated_results(run_dir: Path, params: ImpactParams, layers_mm: tuple[float, ...], *,
+                           drops_per_condition: int = 2) -> Path:
+    """A results folder whose 'measurements' are the simulator's own output at ``params``.
+
+    Every drop of a condition is the simulation of ``params`` at that layer (same speed), its
+    e_n offset by +-``E_N_SCATTER`` in turn (an even number of drops keeps the mean exact and
+    gives the confidence interval a width), so the measured mean e_n is the simulated one; drops.csv, tracks/<video>.csv (t_s,
+    x_mm, v_m_s at 4000 fps, 2 ms of free fall before surface contact) and stats.csv (by
+    ``restitution.stats.write_stats``, as `wetimpact stats` writes it) are written.
+    """
+    from restitution.stats import write_stats
+    from simulate.integrate import simulate_impact
+
+    (run_dir / "tracks").mkdir(parents=True, exist_ok=True)
+    rows = []
+    for layer_mm in layers_mm:
+        result = simulate_impact(params.replace(layer_thickness_m=layer_mm * 1e-3))
+        v = params.impact_velocity_m_s
+        g = params.gravity_m_s2
+        t = np.arange(-2e-3, result.t_end_s, 1 / TRACK_FPS)
+        x, v_t = result.sol(np.clip(t, 0.0, result.t_end_s))
+        x = np.where(t < 0, v * t + 0.5 * g * t**2, x)
+        v_t = np.where(t < 0, v + g * t, v_t)
+        for i in range(drops_per_condition):
+            video = f"h{round(layer_mm * 1000):04d}_{i:02d}"
+            pd.DataFrame({"frame": np.arange(t.size), "t_s": t + 2e-3, "x_mm": x * 1e3,
+                          "v_m_s": v_t}).to_csv(run_dir / "tracks" / f"{video}.csv", index=False)
+            rows.append({
+                "video": video, "status": "ok", "error": "",
+                "e_n": result.e_n + E_N_SCATTER * (-1) ** i, "e_n_err": 0.005,
+                "v_impact_m_s": v, "v_rebound_m_s": result.v_rebound_m_s, "stuck": result.stuck,
+                "t_impact_ms": 2.0, "rupture_height_mm": result.rupture_height_m * 1e3,
+                "layer_thickness_mm": layer_mm,
+                "viscosity_mPas": params.liquid.viscosity_pa_s * 1e3,
+                "track_file": f"tracks/{video}.csv",
+            })
+    pd.DataFrame(rows).to_csv(run_dir / "drops.csv", index=False)
+    write_stats(run_dir, figures=False)
     return run_dir

@@ -1,0 +1,70 @@
+"""``wetimpact run PATH... --out DIR``: process -> stats -> compare -> report in one go."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+
+from restitution.commands.compare import DEFAULT_DROP_FIGURES, compare
+from restitution.commands.process import process
+from restitution.commands.report import report
+from restitution.commands.stats import stats
+
+
+@click.command()
+@click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Results folder DIR (drops.csv, stats.csv, compare.csv, report.html, ...).")
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Camera frame rate in Hz; overrides headers and sidecars.")
+@click.option("--mm-per-px", type=click.FloatRange(min=0, min_open=True), default=None, help="Image scale in mm per pixel.")
+@click.option("--diameter-mm", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Granule diameter in mm, for the scale calibration.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Recordings processed in parallel (local processes).")
+@click.option("--params", "params_file", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Model parameter file for compare (see `wetimpact compare`).")
+@click.option("--fit", "fit_names", multiple=True, metavar="NAME",
+              help="Fit this open model parameter in compare (repeatable; see `wetimpact compare`).")
+@click.option("--drop-figures", type=click.IntRange(min=0), default=DEFAULT_DROP_FIGURES,
+              show_default=True, help="Drops per condition drawn over their simulation.")
+@click.option("--progress/--no-progress", default=True, show_default=True, help="Show progress bars.")
+@click.pass_context
+def run(ctx: click.Context, paths: tuple[Path, ...], out_dir: Path, fps: float | None,
+        mm_per_px: float | None, diameter_mm: float | None, jobs: int, params_file: Path | None,
+        fit_names: tuple[str, ...], drop_figures: int, progress: bool) -> None:
+    """The whole story in one command: process, stats, compare, report.
+
+    Tracks and fits every recording in PATH... (`wetimpact process`), summarises the drops
+    per condition (`wetimpact stats`), simulates every condition with the paper's model
+    (`wetimpact compare`) and writes DIR/report.html (`wetimpact report`). Recordings that
+    fail become error rows; the later steps still run on the others, and the exit status is
+    then 1.
+
+    \b
+    Example, on the bundled synthetic recordings:
+      wetimpact run sample_videos --out results
+    """
+    started = time.time()
+    failed_recordings: click.ClickException | None = None
+    click.echo("== process")
+    try:
+        ctx.invoke(process, paths=paths, out_dir=out_dir, fps=fps, mm_per_px=mm_per_px,
+                   diameter_mm=diameter_mm, jobs=jobs, progress=progress)
+    except click.ClickException as exc:
+        drops_file = out_dir / "drops.csv"
+        if not (drops_file.is_file() and drops_file.stat().st_mtime >= started):
+            raise
+        failed_recordings = exc
+        click.echo(f"warning: {exc.format_message()}", err=True)
+    click.echo("== stats")
+    ctx.invoke(stats, run_dir=out_dir)
+    click.echo("== compare")
+    ctx.invoke(compare, run_dir=out_dir, params_file=params_file, fit_names=fit_names,
+               drop_figures=drop_figures, progress=progress)
+    click.echo("== report")
+    ctx.invoke(report, run_dir=out_dir)
+    if failed_recordings is not None:
+        raise click.ClickException(f"finished, but {failed_recordings.format_message()}")

@@ -1,0 +1,346 @@
+"""Least-squares estimates of the model parameters the paper leaves open.
+
+The paper fixes the material and the liquid but not a few modelling choices: the cut-off gap
+of the lubrication force (Eq 9 diverges at zero gap; physically the surface roughness), the
+dynamic contact angles of Eq (2), and the constant of a film-withdrawal rupture rule. Given
+measured conditions, :func:`fit_model` finds the values of the parameters the user picks that
+make the simulated e_n (and the simulated rupture height, when the rupture rule predicts one)
+agree best with the measurement, weighted by the measurement's uncertainty.
+
+Residual of condition i: ``(e_sim_i - e_mean_i) / sigma_i`` with ``sigma_i`` the standard error
+of the measured mean, taken from the 95 % confidence interval of stats.csv as
+``(ci_high - ci_low) / (2 * 1.96)`` and floored at :data:`MIN_SIGMA_E_N`. When the rupture
+rule is not a given height, a second residual per condition compares the rupture heights
+(measured standard error of the mean, floored at :data:`MIN_SIGMA_RUPTURE_MM`).
+
+Uncertainties come from the Jacobian at the optimum: ``cov = inv(J^T J) * max(1, chi2/dof)``,
+i.e. the statistical uncertainty, inflated by the reduced chi-square when the model does not
+fit within the measurement errors (it never shrinks them).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import least_squares
+
+from restitution.compare import CompareError, Simulator, default_simulator, params_for_condition
+from restitution.outputs import write_json
+from simulate.params import ImpactParams
+
+#: z value of the 95 % two-sided interval used to turn stats.csv's CI into a standard error
+Z_95 = 1.959964
+
+#: floor of the e_n standard error: a condition whose drops all stuck has a zero-width CI
+MIN_SIGMA_E_N = 0.005
+
+#: floor of the rupture-height standard error, mm (about half a pixel at 0.025 mm/px)
+MIN_SIGMA_RUPTURE_MM = 0.0125
+
+#: version tag of the parameter file written by :func:`write_fitted_params`
+PARAMS_FILE_FORMAT = "wetimpact-params-1"
+
+
+@dataclass(frozen=True)
+class FitParameter:
+    """One open model parameter that can be fitted.
+
+    Attributes
+    ----------
+    name : str
+        Name the user picks it by (``--fit NAME``).
+    field : str
+        Flat :class:`ImpactParams` field (SI).
+    unit : str
+        Lab unit for tables and messages.
+    to_si : float
+        Factor from the lab unit to SI.
+    lower, upper : float
+        Bounds, SI.
+    log : bool
+        Fit ``log10`` of the value (for a positive quantity spanning decades).
+    """
+
+    name: str
+    field: str
+    unit: str
+    to_si: float
+    lower: float
+    upper: float
+    log: bool = False
+
+    def to_fit_space(self, value_si: float) -> float:
+        return math.log10(value_si) if self.log else value_si
+
+    def from_fit_space(self, value: float) -> float:
+        return 10.0**value if self.log else value
+
+
+#: the parameters the paper leaves open, by the name the user picks them with
+FITTABLE: dict[str, FitParameter] = {
+    p.name: p for p in (
+        FitParameter("cutoff_gap", "layer_lubrication_cutoff_m", "um", 1e-6, 1e-8, 1e-4,
+                     log=True),
+        FitParameter("contact_angle_advancing", "liquid_advancing_angle_rad", "deg",
+                     math.pi / 180, 0.5 * math.pi, math.pi),
+        FitParameter("contact_angle_receding", "liquid_receding_angle_rad", "deg",
+                     math.pi / 180, 0.0, 0.4999 * math.pi),
+        FitParameter("rupture_constant", "rupture_withdrawal_constant", "1", 1.0, 0.05, 20.0),
+    )
+}
+
+
+@dataclass(frozen=True)
+class ModelFit:
+    """The outcome of :func:`fit_model`.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Fitted parameter names (keys of :data:`FITTABLE`).
+    values, stderr : dict[str, float]
+        Best value and one-sigma uncertainty per parameter, SI.
+    start : dict[str, float]
+        Starting values (the base parameters), SI.
+    params : ImpactParams
+        The base parameters with the fitted values put in.
+    chi2_before, chi2_after : float
+        Sum of squared weighted residuals at the start and at the optimum.
+    rms_e_n_before, rms_e_n_after : float
+        Root-mean-square of (measured mean - simulated e_n) over the conditions.
+    n_residuals : int
+        Number of residuals (conditions, plus rupture heights when predicted).
+    success : bool
+    message : str
+    nfev : int
+        Simulator runs per condition spent (least-squares function evaluations).
+    """
+
+    names: tuple[str, ...]
+    values: dict[str, float]
+    stderr: dict[str, float]
+    start: dict[str, float]
+    params: ImpactParams
+    chi2_before: float
+    chi2_after: float
+    rms_e_n_before: float
+    rms_e_n_after: float
+    n_residuals: int
+    success: bool
+    message: str
+    nfev: int
+
+    def summary_table(self) -> pd.DataFrame:
+        """One row per fitted parameter in lab units: ``parameter, unit, start, value, stderr``."""
+        rows = []
+        for name in self.names:
+            p = FITTABLE[name]
+            rows.append({"parameter": name, "unit": p.unit, "start": self.start[name] / p.to_si,
+                         "value": self.values[name] / p.to_si,
+                         "stderr": self.stderr[name] / p.to_si})
+        return pd.DataFrame(rows)
+
+    def as_dict(self) -> dict:
+        """JSON-able summary (lab units) for compare.json and the parameter file."""
+        return {
+            "fitted": {row["parameter"]: {k: row[k] for k in ("unit", "start", "value", "stderr")}
+                       for row in self.summary_table().to_dict("records")},
+            "chi2_before": self.chi2_before, "chi2_after": self.chi2_after,
+            "rms_e_n_before": self.rms_e_n_before, "rms_e_n_after": self.rms_e_n_after,
+            "n_residuals": self.n_residuals, "success": self.success,
+            "message": self.message, "nfev": self.nfev,
+        }
+
+
+def validate_fit_names(names: Sequence[str]) -> tuple[str, ...]:
+    """Check the user's choice of parameters to fit.
+
+    Raises
+    ------
+    ValueError
+        For an unknown or repeated name, naming the allowed ones.
+    """
+    names = tuple(names)
+    unknown = [n for n in names if n not in FITTABLE]
+    if unknown or not names:
+        raise ValueError(f"cannot fit {', '.join(unknown) or 'nothing'}; "
+                         f"choose from {', '.join(FITTABLE)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"fit parameters repeated: {', '.join(names)}")
+    return names
+
+
+def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], *,
+              condition_columns: Sequence[str], use_measured_rupture: bool = True,
+              simulator: Simulator | None = None,
+              progress: Callable[[int], None] | None = None) -> ModelFit:
+    """Fit the chosen open parameters to measured per-condition results by least squares.
+
+    Parameters
+    ----------
+    measured : pandas.DataFrame
+        One row per condition with the condition columns, ``v_impact_m_s``, ``e_n_mean``,
+        ``e_n_ci_low``, ``e_n_ci_high`` and optionally ``rupture_height_mm`` and
+        ``rupture_height_mm_sem`` (as built by :func:`restitution.compare.compare_conditions`
+        inputs).
+    base : ImpactParams
+        Starting point and every parameter not fitted.
+    names : sequence of str
+        Parameters to fit (keys of :data:`FITTABLE`).
+    condition_columns : sequence of str
+        Columns identifying a condition (lab units, see ``CONDITION_TO_PARAM``).
+    use_measured_rupture : bool
+        Feed measured rupture heights into a given-height rupture rule (as in compare).
+    simulator : callable, optional
+        ``ImpactParams -> SimulationResult``.
+    progress : callable, optional
+        Called with 1 after each least-squares function evaluation.
+
+    Returns
+    -------
+    ModelFit
+    """
+    names = validate_fit_names(names)
+    simulator = simulator or default_simulator()
+    if measured.empty:
+        raise CompareError("no measured condition to fit")
+    specs = [FITTABLE[n] for n in names]
+    start_si = {p.name: float(getattr_flat(base, p.field)) for p in specs}
+    for p in specs:
+        if not p.lower <= start_si[p.name] <= p.upper:
+            raise ValueError(f"start value of {p.name} ({start_si[p.name] / p.to_si:g} {p.unit}) "
+                             f"is outside the fit bounds [{p.lower / p.to_si:g}, "
+                             f"{p.upper / p.to_si:g}] {p.unit}")
+    sigma_e = np.maximum((measured["e_n_ci_high"] - measured["e_n_ci_low"]).to_numpy(float)
+                         / (2 * Z_95), MIN_SIGMA_E_N)
+    e_meas = measured["e_n_mean"].to_numpy(float)
+    h_meas = measured.get("rupture_height_mm", pd.Series(np.nan, index=measured.index)).to_numpy(float)
+    h_sem = measured.get("rupture_height_mm_sem", pd.Series(np.nan, index=measured.index)).to_numpy(float)
+    sigma_h = np.maximum(np.nan_to_num(h_sem, nan=MIN_SIGMA_RUPTURE_MM), MIN_SIGMA_RUPTURE_MM)
+    conditions = measured.to_dict("records")
+
+    def trial_params(z: np.ndarray) -> ImpactParams:
+        return base.replace(**{p.field: p.from_fit_space(v) for p, v in zip(specs, z)})
+
+    def residuals(z: np.ndarray) -> np.ndarray:
+        trial = trial_params(z)
+        e_sim, h_sim, predicts_height = [], [], False
+        for row in conditions:
+            params = params_for_condition(
+                {c: row[c] for c in condition_columns}, trial,
+                v_impact_m_s=row["v_impact_m_s"], rupture_height_mm=row.get("rupture_height_mm", math.nan),
+                use_measured_rupture=use_measured_rupture,
+            )
+            predicts_height = params.rupture.rule != "given" or not use_measured_rupture
+            result = simulator(params)
+            e_sim.append(result.e_n)
+            h_sim.append(result.rupture_height_m * 1e3)
+        if progress is not None:
+            progress(1)
+        r = (np.asarray(e_sim) - e_meas) / sigma_e
+        if predicts_height:
+            r_h = (np.asarray(h_sim) - h_meas) / sigma_h
+            r = np.concatenate([r, np.where(np.isfinite(r_h), r_h, 0.0)])
+        return r
+
+    z0 = np.array([p.to_fit_space(start_si[p.name]) for p in specs])
+    lower = np.array([p.to_fit_space(p.lower) for p in specs])
+    upper = np.array([p.to_fit_space(p.upper) for p in specs])
+    r0 = residuals(z0)
+    solution = least_squares(residuals, z0, bounds=(lower, upper), diff_step=1e-3,
+                             x_scale="jac", max_nfev=60 * len(specs))
+    z = solution.x
+    values = {p.name: float(p.from_fit_space(v)) for p, v in zip(specs, z)}
+    stderr = _stderr(solution.jac, solution.fun, specs, z)
+    n_cond = len(conditions)
+    return ModelFit(
+        names=names, values=values, stderr=stderr, start=start_si, params=trial_params(z),
+        chi2_before=float(r0 @ r0), chi2_after=float(solution.fun @ solution.fun),
+        rms_e_n_before=float(np.sqrt(np.mean((r0[:n_cond] * sigma_e) ** 2))),
+        rms_e_n_after=float(np.sqrt(np.mean((solution.fun[:n_cond] * sigma_e) ** 2))),
+        n_residuals=int(solution.fun.size), success=bool(solution.success),
+        message=str(solution.message), nfev=int(solution.nfev),
+    )
+
+
+def _stderr(jac: np.ndarray, fun: np.ndarray, specs: Sequence[FitParameter],
+            z: np.ndarray) -> dict[str, float]:
+    """One-sigma uncertainties (SI) from the Jacobian in fit space; NaN if not identifiable."""
+    jtj = jac.T @ jac
+    dof = fun.size - len(specs)
+    inflation = max(1.0, float(fun @ fun) / dof) if dof > 0 else 1.0
+    if np.linalg.matrix_rank(jtj) < len(specs):
+        return {p.name: math.nan for p in specs}
+    cov = np.linalg.inv(jtj) * inflation
+    out = {}
+    for i, p in enumerate(specs):
+        sigma_z = math.sqrt(cov[i, i])
+        out[p.name] = p.from_fit_space(z[i]) * math.log(10) * sigma_z if p.log else sigma_z
+    return out
+
+
+def getattr_flat(params: ImpactParams, field: str) -> float:
+    """Value of a flat parameter name (as :meth:`ImpactParams.replace` takes it)."""
+    return params.flat()[field]
+
+
+def write_fitted_params(path: str | Path, fit: ModelFit) -> Path:
+    """Write the fitted parameter set as a JSON file that ``wetimpact simulate`` can load.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file.
+    fit : ModelFit
+        The fit.
+
+    Returns
+    -------
+    Path
+    """
+    return write_json(Path(path), {"format": PARAMS_FILE_FORMAT, "params": fit.params.flat(),
+                                   "fit": fit.as_dict()})
+
+
+def load_params_file(path: str | Path) -> ImpactParams:
+    """Read a parameter file written by :func:`write_fitted_params` (or by hand).
+
+    The file is JSON with ``"format": "wetimpact-params-1"`` and ``"params"``: a flat
+    mapping of :meth:`ImpactParams.flat` names to SI values; names left out keep the paper's
+    defaults.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    ImpactParams
+
+    Raises
+    ------
+    ValueError
+        Naming the file and the problem (unreadable, wrong format, bad parameter).
+    """
+    path = Path(path)
+    try:
+        content = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable JSON parameter file ({exc})") from exc
+    if not isinstance(content, dict) or content.get("format") != PARAMS_FILE_FORMAT \
+            or not isinstance(content.get("params"), dict):
+        raise ValueError(f"{path}: not a wetimpact parameter file (needs \"format\": "
+                         f"\"{PARAMS_FILE_FORMAT}\" and a \"params\" mapping)")
+    flat = dict(content["params"])
+    if "disabled_forces" in flat:
+        flat["disabled_forces"] = frozenset(flat["disabled_forces"] or ())
+    try:
+        return ImpactParams.paper_default().replace(**flat)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: {exc}") from exc
