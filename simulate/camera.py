@@ -68,19 +68,22 @@ def sidecar_for(params: ImpactParams, camera: CameraSettings) -> dict[str, Any]:
     Keys of docs/CONTRACTS.md section 2: fps, mm_per_px, exposure_s, the granule, the film
     and the liquid, and a free ``condition`` label.
     """
+    def lab(value: float) -> float:
+        return float(f"{value:.10g}")  # 0.2, not 0.19999999999999998, as a person writes it
+
     sidecar: dict[str, Any] = {
         "fps": camera.fps,
         "mm_per_px": camera.mm_per_px,
-        "exposure_s": camera.exposure_s,
-        "granule_diameter_mm": params.granule.diameter_m * 1e3,
+        "exposure_s": lab(camera.exposure_s),
+        "granule_diameter_mm": lab(params.granule.diameter_m * 1e3),
         "granule_density_kg_m3": params.granule.density_kg_m3,
-        "layer_thickness_mm": params.layer.thickness_m * 1e3,
+        "layer_thickness_mm": lab(params.layer.thickness_m * 1e3),
         "condition": condition_label(params),
     }
     if not params.layer.dry:
         sidecar.update({
-            "viscosity_mPas": params.liquid.viscosity_pa_s * 1e3,
-            "surface_tension_mN_m": params.liquid.surface_tension_n_m * 1e3,
+            "viscosity_mPas": lab(params.liquid.viscosity_pa_s * 1e3),
+            "surface_tension_mN_m": lab(params.liquid.surface_tension_n_m * 1e3),
             "liquid_density_kg_m3": params.liquid.density_kg_m3,
         })
     return sidecar
@@ -283,7 +286,7 @@ def render_batch(params: ImpactParams, n_drops: int, out_dir: str | Path,
         Seed of the batch; drop k uses ``SeedSequence([seed, k])``, so any drop can be
         re-rendered alone.
     progress : callable, optional
-        Called with the number of frames after each rendered frame group (a tqdm ``update``).
+        Called with 1 after each drop is written (e.g. a tqdm ``update``).
 
     Returns
     -------
@@ -304,15 +307,16 @@ def render_batch(params: ImpactParams, n_drops: int, out_dir: str | Path,
         sequence = np.random.SeedSequence([seed, k])
         draw_seed, render_seed = (int(s) for s in sequence.generate_state(2))
         drawn = draw_scatter(params, scatter, np.random.default_rng(draw_seed))
-        tick = None if progress is None else (lambda: progress(1))
         drop = render_drop(drawn.params, camera, seed=render_seed, nominal=params,
                            col_offset_m=drawn.col_offset_m,
                            horizontal_velocity_m_s=drawn.horizontal_velocity_m_s,
-                           rig_seed=seed, progress=tick)
+                           rig_seed=seed)
         stem = out / f"drop_{k:03d}"
         paths.append(write_drop(drop, stem, fmt))
         rows.append({"recording": paths[-1].name, **drop.summary,
                      "col_offset_m": drawn.col_offset_m,
                      "horizontal_velocity_m_s": drawn.horizontal_velocity_m_s})
+        if progress is not None:
+            progress(1)
     pd.DataFrame(rows).to_csv(out / "batch.truth.csv", index=False)
     return paths

@@ -15,6 +15,7 @@ state at that instant (mid-exposure).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -101,8 +102,12 @@ class RenderedDrop:
 
 def _first_frame_time(spec: DropSpec, camera: CameraSettings, geometry: SceneGeometry,
                       rng: np.random.Generator) -> float:
-    """Simulator time of frame 0: ``approach_frames`` whole frames plus a random fraction."""
-    t_surface = (camera.approach_frames + rng.uniform(0.0, 1.0)) / camera.fps
+    """Simulator time of frame 0: ``approach_frames`` frames before the surface contact.
+
+    The contact falls a random fraction of a frame interval after frame
+    ``approach_frames - 1``, as a free-running camera would catch it.
+    """
+    t_surface = (camera.approach_frames - 1 + rng.uniform(0.0, 1.0)) / camera.fps
     t0 = -t_surface
     x0 = spec.v_impact_m_s * t0 + 0.5 * spec.gravity_m_s2 * t0**2
     top_row = geometry.surface_row_px - 2 * geometry.radius_px + x0 / camera.m_per_px
@@ -250,16 +255,27 @@ def render_motion(motion: ImpactMotion, spec: DropSpec, camera: CameraSettings =
     flicker_phase = rng.uniform(0.0, 2 * math.pi)
     dtype = np.uint8 if camera.bit_depth == 8 else np.uint16
     frames = np.empty((n_frames, camera.rows, camera.cols), dtype=dtype)
+    previous: tuple[Instants, np.ndarray] | None = None
     for i in range(n_frames):
         t_mid = t0 + i / camera.fps
         instants = composer.instants(t_mid + _exposure_offsets(composer, t_mid, camera))
-        frames[i] = renderer.expose(renderer.transmission(instants), i / camera.fps,
-                                    flicker_phase, rng)
+        if previous is not None and _same_instants(previous[0], instants):
+            transmission = previous[1]  # a granule at rest: only the sensor noise changes
+        else:
+            transmission = renderer.transmission(instants)
+            previous = (instants, transmission)
+        frames[i] = renderer.expose(transmission, i / camera.fps, flicker_phase, rng)
         if progress is not None:
             progress()
     truth = _truth_table(timeline, composer, t0, n_frames, camera)
     summary = _summary(motion, geometry, camera, t0, seed)
     return RenderedDrop(frames=frames, truth=truth, summary=summary, camera=camera)
+
+
+def _same_instants(a: Instants, b: Instants) -> bool:
+    """True when two exposures see exactly the same scene."""
+    return all(np.array_equal(getattr(a, f.name), getattr(b, f.name), equal_nan=True)
+               for f in dataclasses.fields(Instants))
 
 
 def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float, n_frames: int,

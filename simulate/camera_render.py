@@ -267,11 +267,13 @@ class SceneRenderer:
         return peak * np.exp(-outside / (c.meniscus_length * R))
 
     def _foot_radius(self, neck_px: float) -> float:
-        return max(self.camera.bridge_foot_radius * self.geometry.radius_px, neck_px)
+        """Radius of the bridge foot on the film: never narrower than 1.3 necks."""
+        return max(self.camera.bridge_foot_radius * self.geometry.radius_px, 1.3 * neck_px)
 
     def _top_radius(self, neck_px: float) -> float:
+        """Radius of the wetted circle on the granule: at least 1.15 necks, below R."""
         R = self.geometry.radius_px
-        return min(max(self.camera.bridge_top_radius * R, neck_px), 0.95 * R)
+        return min(max(self.camera.bridge_top_radius * R, 1.15 * neck_px), 0.95 * R)
 
     def attach_height_px(self, row_px: float, neck_px: float) -> float:
         """Height above the film surface of the wetted circle where the bridge meets the granule."""

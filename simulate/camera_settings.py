@@ -36,8 +36,9 @@ class CameraSettings:
     col_centre_px : float
         Column of the granule centre at the surface contact (before horizontal scatter).
     approach_frames : int
-        Whole frames recorded before the granule reaches the film surface (free fall, for
-        the approach fit). Must fit into the view above the film.
+        Frames recorded before the granule reaches the film surface (free fall, for the
+        approach fit); the contact falls at a random instant after the last of them. The
+        granule must be wholly in view in the first one.
     max_frames : int
         Longest record; a stuck granule or a slow rebound is cut here.
     exposure_s : float
@@ -113,9 +114,9 @@ class CameraSettings:
     rows: int = 512
     cols: int = 256
     mm_per_px: float = 0.025
-    wall_band_px: float = 40.0
+    wall_band_px: float = 32.0
     col_centre_px: float = 127.3
-    approach_frames: int = 16
+    approach_frames: int = 15
     max_frames: int = 150
     exposure_s: float = 50e-6
     blur_step_px: float = 0.5
@@ -237,3 +238,8 @@ class DropScatter:
             value = getattr(self, field.name)
             _require(math.isfinite(value) and value >= 0, "DropScatter", field.name, value,
                      "must be a finite standard deviation >= 0")
+
+    @classmethod
+    def none(cls) -> DropScatter:
+        """No scatter at all: every drop of a batch has the nominal physics."""
+        return cls(**{field.name: 0.0 for field in dataclasses.fields(cls)})

@@ -37,8 +37,12 @@ def _check_frames(frames: np.ndarray) -> None:
         raise ValueError(f"frames: expected uint8 or uint16, got {frames.dtype}")
 
 
-def write_avi(frames: np.ndarray, path: Path, quality: int = 90) -> Path:
+def write_avi(frames: np.ndarray, path: Path) -> Path:
     """Write 8-bit grey frames as an MJPEG AVI whose container says 30 fps.
+
+    FFmpeg's MJPEG encoder at its default quality (OpenCV exposes no quality setting for
+    it): on the default scene a frame takes about 6 kB and decodes to within about 2 grey
+    levels (mean absolute error), with the 8x8 block artefacts of real exports.
 
     Parameters
     ----------
@@ -46,8 +50,6 @@ def write_avi(frames: np.ndarray, path: Path, quality: int = 90) -> Path:
         (n, rows, cols) uint8.
     path : Path
         Output file (``.avi``).
-    quality : int
-        JPEG quality, 1-100.
 
     Returns
     -------
@@ -61,8 +63,7 @@ def write_avi(frames: np.ndarray, path: Path, quality: int = 90) -> Path:
     rows, cols = frames.shape[1:]
     writer = cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*"MJPG"),
                              AVI_PLAYBACK_FPS, (cols, rows),
-                             [cv2.VIDEOWRITER_PROP_IS_COLOR, 0,
-                              cv2.VIDEOWRITER_PROP_QUALITY, quality])
+                             [cv2.VIDEOWRITER_PROP_IS_COLOR, 0])
     if not writer.isOpened():
         raise OSError(f"{path}: OpenCV could not open an MJPEG AVI writer")
     try:

@@ -1,0 +1,126 @@
+"""``wetimpact render --out DIR``: synthetic recordings of one condition, ready for ``process``."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import click
+
+
+def _non_negative(ctx: click.Context, param: click.Parameter, value: float) -> float:
+    if not (math.isfinite(value) and value >= 0):
+        raise click.BadParameter(f"must be >= 0, got {value}")
+    return value
+
+
+def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise click.BadParameter(f"must be > 0, got {value}")
+    return value
+
+
+@click.command()
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Output folder DIR for drop_000.avi ..., sidecars, truth and experiment.json.")
+@click.option("-n", "--drops", type=click.IntRange(min=1), default=50, show_default=True,
+              help="Number of drops of this condition.")
+@click.option("--layer-um", type=float, default=200.0, show_default=True, callback=_non_negative,
+              help="Film thickness in um; 0 renders a dry wall.")
+@click.option("--viscosity-mpas", type=float, default=4.5, show_default=True, callback=_positive,
+              help="Liquid viscosity in mPa s.")
+@click.option("--surface-tension-mn-m", type=float, default=43.6, show_default=True,
+              callback=_positive, help="Liquid surface tension in mN/m.")
+@click.option("--velocity", type=float, default=2.36, show_default=True, callback=_positive,
+              help="Impact velocity at the film surface in m/s.")
+@click.option("--rupture-height-mm", type=float, default=2.0, show_default=True,
+              callback=_positive, help="Height of the granule above the film at bridge rupture, mm.")
+@click.option("--alpha-d", type=float, default=0.23, show_default=True, callback=_non_negative,
+              help="Tsuji damping coefficient alpha_d of the wall contact.")
+@click.option("--format", "fmt", type=click.Choice(["avi", "tiff", "mraw"]), default="avi",
+              show_default=True, help="Recording format: MJPEG AVI (8-bit, container says 30 "
+                                      "fps), multi-page TIFF or Photron MRAW + .cihx.")
+@click.option("--bit-depth", type=click.Choice(["8", "12"]), default="8", show_default=True,
+              help="Sensor bit depth (12 needs --format tiff or mraw).")
+@click.option("--fps", type=float, default=4000.0, show_default=True, callback=_positive,
+              help="Recording frame rate in Hz (written to the sidecars, never to the AVI).")
+@click.option("--mm-per-px", type=float, default=0.025, show_default=True, callback=_positive,
+              help="Image scale in mm per pixel.")
+@click.option("--rows", type=click.IntRange(min=64), default=512, show_default=True,
+              help="Frame height in px (the wall is at the bottom).")
+@click.option("--cols", type=click.IntRange(min=64), default=256, show_default=True,
+              help="Frame width in px.")
+@click.option("--exposure-us", type=float, default=50.0, show_default=True, callback=_positive,
+              help="Shutter time in us (sets the motion blur).")
+@click.option("--approach-frames", type=click.IntRange(min=2), default=15, show_default=True,
+              help="Frames of free fall before the film surface (lower it for fast impacts).")
+@click.option("--scatter/--no-scatter", default=True, show_default=True,
+              help="Drop-to-drop scatter of velocity, position, film thickness, alpha_d and "
+                   "rupture height (sizes: --velocity-sd, --layer-sd-um, --alpha-d-rel-sd, "
+                   "--rupture-rel-sd).")
+@click.option("--velocity-sd", type=float, default=0.03, show_default=True,
+              callback=_non_negative, help="Standard deviation of the impact velocity, m/s.")
+@click.option("--layer-sd-um", type=float, default=5.0, show_default=True,
+              callback=_non_negative, help="Standard deviation of the true film thickness, um.")
+@click.option("--alpha-d-rel-sd", type=float, default=0.08, show_default=True,
+              callback=_non_negative, help="Relative standard deviation of alpha_d.")
+@click.option("--rupture-rel-sd", type=float, default=0.1, show_default=True,
+              callback=_non_negative, help="Relative standard deviation of the rupture height.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed of the batch; the same seed renders the same recordings.")
+@click.option("--progress/--no-progress", default=True, show_default=True,
+              help="Show a progress bar.")
+def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
+           surface_tension_mn_m: float, velocity: float, rupture_height_mm: float,
+           alpha_d: float, fmt: str, bit_depth: str, fps: float, mm_per_px: float, rows: int,
+           cols: int, exposure_us: float, approach_frames: int, scatter: bool,
+           velocity_sd: float, layer_sd_um: float, alpha_d_rel_sd: float, rupture_rel_sd: float,
+           seed: int, progress: bool) -> None:
+    """Render synthetic backlit high-speed recordings of one impact condition into DIR.
+
+    Each drop is simulated with the paper's force balance (`wetimpact simulate`), with its
+    own scatter, and filmed by a synthetic camera: illumination gradient, blur, motion blur,
+    shot and read noise, 100 Hz lamp flicker, dust. DIR then holds drop_NNN.<ext> with a
+    sidecar drop_NNN.json (fps, scale, condition), the ground truth drop_NNN.truth.json /
+    .truth.csv, experiment.json (the nominal condition) and batch.truth.csv (one row per
+    drop), ready for `wetimpact process DIR --out RESULTS`.
+
+    \b
+    Examples:
+      wetimpact render --out rec/h200 --layer-um 200 --viscosity-mpas 4.5
+      wetimpact render --out rec/dry --layer-um 0 --drops 10 --format mraw --bit-depth 12
+    """
+    from tqdm import tqdm
+
+    from simulate.camera import CameraSettings, DropScatter, render_batch
+    from simulate.errors import SimulationError
+    from simulate.params import ImpactParams
+
+    try:
+        params = ImpactParams.paper_default().replace(
+            layer_thickness_m=layer_um * 1e-6, viscosity_pa_s=viscosity_mpas * 1e-3,
+            surface_tension_n_m=surface_tension_mn_m * 1e-3, impact_velocity_m_s=velocity,
+            rupture_height_m=rupture_height_mm * 1e-3, contact_damping_alpha=alpha_d)
+        camera = CameraSettings(fps=fps, mm_per_px=mm_per_px, rows=rows, cols=cols,
+                                col_centre_px=(cols - 1) / 2 + 0.3, exposure_s=exposure_us * 1e-6,
+                                bit_depth=int(bit_depth), approach_frames=approach_frames)
+        spread = (DropScatter(impact_velocity_m_s=velocity_sd, layer_thickness_m=layer_sd_um * 1e-6,
+                              alpha_d=alpha_d_rel_sd, rupture_height=rupture_rel_sd)
+                  if scatter else DropScatter.none())
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from exc
+    if fmt == "avi" and camera.bit_depth != 8:
+        raise click.BadParameter("an MJPEG AVI holds 8-bit frames: use --format tiff or mraw "
+                                 "with --bit-depth 12", param_hint="--bit-depth")
+    with tqdm(total=drops, unit="drop", desc="render", disable=not progress) as bar:
+        try:
+            paths = render_batch(params, drops, out_dir, spread, camera, fmt=fmt, seed=seed,
+                                 progress=bar.update)
+        except (ValueError, SimulationError, OSError) as exc:
+            raise click.ClickException(str(exc)) from exc
+    import pandas as pd
+
+    truth = pd.read_csv(out_dir / "batch.truth.csv")
+    click.echo(f"{len(paths)} recordings in {out_dir}: true e_n {truth['e_n'].mean():.3f} "
+               f"+- {truth['e_n'].std(ddof=1) if len(truth) > 1 else 0.0:.3f}, "
+               f"{int(truth['stuck'].sum())} stuck (ground truth: {out_dir / 'batch.truth.csv'})")

@@ -1,0 +1,87 @@
+"""render_batch and `wetimpact render`: scatter, determinism, the files a batch leaves behind."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+pytest.importorskip("simulate.integrate")
+
+from restitution.cli import main  # noqa: E402
+from simulate.camera import (  # noqa: E402
+    CameraSettings,
+    DropScatter,
+    draw_scatter,
+    render_batch,
+    render_drop,
+)
+from simulate.params import ImpactParams  # noqa: E402
+
+NARROW = CameraSettings(cols=128, col_centre_px=63.7)
+WET = ImpactParams.paper_default().replace(layer_thickness_m=200e-6)
+
+
+def test_scatter_draws_are_seeded_and_sized() -> None:
+    scatter = DropScatter()
+    draws = [draw_scatter(WET, scatter, np.random.default_rng(k)) for k in range(400)]
+    velocity = np.array([d.params.impact_velocity_m_s for d in draws])
+    layer = np.array([d.params.layer.thickness_m for d in draws])
+    alpha = np.array([d.params.contact.damping_alpha for d in draws])
+    # 400 draws: the sample standard deviation is within 10 % of the set one (3.5 sigma)
+    assert velocity.std() == pytest.approx(scatter.impact_velocity_m_s, rel=0.1)
+    assert layer.std() == pytest.approx(scatter.layer_thickness_m, rel=0.1)
+    assert alpha.std() == pytest.approx(0.23 * scatter.alpha_d, rel=0.1)
+    again = draw_scatter(WET, scatter, np.random.default_rng(7))
+    assert again == draws[7]
+    still = draw_scatter(WET, DropScatter.none(), np.random.default_rng(3))
+    assert still.params == WET and still.col_offset_m == 0.0
+
+
+def test_dry_scatter_changes_e_n_through_alpha_d() -> None:
+    dry = ImpactParams.paper_default().replace(layer_thickness_m=0.0)
+    rng = np.random.default_rng(0)
+    e_n = [render_drop(draw_scatter(dry, DropScatter(), rng).params,
+                       NARROW.replace(max_frames=25), seed=k).summary["e_n"] for k in range(4)]
+    assert len(set(np.round(e_n, 6))) == 4
+    assert all(0.6 < e < 0.85 for e in e_n)  # around the dry 0.738
+
+
+def test_batch_folder_is_ready_for_process(tmp_path: Path) -> None:
+    paths = render_batch(WET, 2, tmp_path / "h200", DropScatter(), NARROW, fmt="avi", seed=9)
+    folder = tmp_path / "h200"
+    assert [p.name for p in paths] == ["drop_000.avi", "drop_001.avi"]
+    experiment = json.loads((folder / "experiment.json").read_text())
+    assert experiment["fps"] == 4000.0 and experiment["layer_thickness_mm"] == 0.2
+    assert experiment["condition"] == "h200um_eta4.5mPas_v2.36"
+    truth = pd.read_csv(folder / "batch.truth.csv")
+    assert list(truth.recording) == ["drop_000.avi", "drop_001.avi"]
+    assert truth.v_impact_m_s.nunique() == 2  # scattered
+    # the sidecar keeps the nominal film; the truth knows the drawn one
+    sidecar = json.loads((folder / "drop_001.json").read_text())
+    assert sidecar["layer_thickness_mm"] == 0.2
+    assert truth.layer_thickness_m[1] != pytest.approx(200e-6, abs=1e-9)
+    # drop k is reproducible on its own
+    again = render_batch(WET, 1, tmp_path / "again", DropScatter(), NARROW, fmt="avi", seed=9)
+    assert again[0].read_bytes() == paths[0].read_bytes()
+
+
+def test_render_command_writes_a_batch_and_rejects_bad_options(tmp_path: Path) -> None:
+    runner = CliRunner()
+    out = tmp_path / "dry"
+    result = runner.invoke(main, ["render", "--out", str(out), "--drops", "1", "--layer-um", "0",
+                                  "--cols", "128", "--format", "mraw", "--bit-depth", "12",
+                                  "--no-progress"])
+    assert result.exit_code == 0, result.output
+    assert (out / "drop_000.mraw").is_file() and (out / "drop_000.cihx").is_file()
+    assert "true e_n 0.7" in result.output
+    bad = runner.invoke(main, ["render", "--out", str(out), "--viscosity-mpas", "-1"])
+    assert bad.exit_code == 2 and "--viscosity-mpas" in bad.output
+    too_fast = runner.invoke(main, ["render", "--out", str(out), "--velocity", "4.5",
+                                    "--drops", "1", "--no-progress"])
+    assert too_fast.exit_code == 1 and "approach frames" in too_fast.output
+    assert too_fast.exception is None or isinstance(too_fast.exception, SystemExit)
