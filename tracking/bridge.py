@@ -26,8 +26,14 @@ import numpy as np
 # following the true width (optics blur sigma ~1 px spreads an edge over ~2.5 px); narrower
 # necks are measured from their deficit area.
 EDGE_WIDTH_MIN_PX = 3.0
+# Systematic part of an edge-based neck width: the optics blur of the hourglass-shaped neck and
+# the interpolation of two edges; measured on the synthetic camera (0.03-0.1 px), px.
+_EDGE_WIDTH_SYSTEMATIC_PX = 0.08
 # Connected means: in every row of the gap the deficit area exceeds this many noise sigmas.
 CONNECTED_SIGMAS = 5.0
+# A neck section at least EDGE_WIDTH_MIN_PX wide whose darkest deficit is below this fraction
+# of the bridge's opaque deficit was there for only part of the exposure: it broke meanwhile.
+FADED_FRACTION = 0.5
 # Deficit area of a row is summed over the dark span widened by this margin on each side (the
 # blurred tails of the edges), px.
 _SPAN_MARGIN_PX = 3
@@ -52,6 +58,10 @@ class NeckMeasurement:
     dark_deficit : float
         Median darkest deficit of the rows at least ``EDGE_WIDTH_MIN_PX`` wide (the bridge's
         opaque level, to convert the deficit area of a later thin neck to a width); NaN if none.
+    faded : bool
+        The narrowest section is wide but pale: the bridge broke during this frame's exposure
+        (a thin real filament is narrow *and* pale; a partly exposed neck keeps its width).
+        ``connected`` is then False.
     """
 
     neck_px: float
@@ -60,6 +70,7 @@ class NeckMeasurement:
     connected: bool
     min_area_px: float
     dark_deficit: float
+    faded: bool = False
 
 
 def measure_neck(
@@ -118,12 +129,16 @@ def measure_neck(
     row = origin[0] + r0 + i_min
     if not connected:
         return NeckMeasurement(math.nan, math.nan, float(row), False, min_area, dark)
+    if widths[i_min] >= EDGE_WIDTH_MIN_PX and peaks[i_min] < FADED_FRACTION * opaque_deficit:
+        return NeckMeasurement(math.nan, math.nan, float(row), False, min_area, dark, faded=True)
     valid = np.isfinite(widths)
     if valid.any():
         i_edge = int(np.nanargmin(np.where(valid, widths, np.nan)))
         if widths[i_edge] >= EDGE_WIDTH_MIN_PX:
-            # Two independent edge crossings, each good to ~noise / slope (slope ~0.4 / px).
-            return NeckMeasurement(float(widths[i_edge]), math.sqrt(2.0) * noise / 0.4,
+            # Two independent edge crossings, each good to ~noise / slope (slope ~0.4 / px),
+            # plus the systematic part.
+            err = math.hypot(math.sqrt(2.0) * noise / 0.4, _EDGE_WIDTH_SYSTEMATIC_PX)
+            return NeckMeasurement(float(widths[i_edge]), err,
                                    float(origin[0] + r0 + i_edge), True, min_area, dark)
     width = min_area / max(opaque_deficit, 0.05)
     err = sigma_area / math.sqrt(3.0) / max(opaque_deficit, 0.05)
@@ -181,7 +196,8 @@ class RuptureEstimate:
 
 
 def find_rupture(
-    frames: np.ndarray, times_s: np.ndarray, neck_px: np.ndarray, connected: np.ndarray, *, persist: int = 2
+    frames: np.ndarray, times_s: np.ndarray, neck_px: np.ndarray, connected: np.ndarray,
+    faded: np.ndarray | None = None, *, persist: int = 2,
 ) -> RuptureEstimate | None:
     """Rupture frame and sub-frame rupture time from the neck-thinning history.
 
@@ -195,6 +211,8 @@ def find_rupture(
         Neck width per analysed frame, px (NaN where not connected or not searched).
     connected : ndarray of bool
         Whether a connected bridge was seen in each frame.
+    faded : ndarray of bool, optional
+        Frames whose bridge broke during the exposure (:attr:`NeckMeasurement.faded`).
     persist : int
         Frames the bridge must stay broken (or to the end of the record) to count as ruptured;
         a single noisy frame is not a rupture.
@@ -206,9 +224,14 @@ def find_rupture(
 
     Notes
     -----
-    The bridge ruptured between the last connected frame (time t0) and the first broken one
-    (t1). A straight line through the last three neck widths is extrapolated to zero width; if
-    that instant falls inside (t0, t1) it is the estimate, with the line's uncertainty. Otherwise
+    If the first broken frame is faded, the rupture happened during its exposure, which is
+    centred on its time stamp and at most one frame interval long: the estimate is its time,
+    with the standard deviation of a uniform distribution over one interval.
+    Otherwise the bridge ruptured between the last connected frame (time t0) and the first
+    broken one (t1). A straight line through the last three neck widths measured from two edges (at least
+    ``EDGE_WIDTH_MIN_PX``; thinner ones read too wide under blur) is extrapolated to zero width;
+    if that instant falls inside (t0, t1) it is the estimate, with the line's scatter but at
+    least a fifth of a frame (the neck need not thin linearly to the end). Otherwise
     (the neck snapped at a finite width) the midpoint is used, with the standard deviation of a
     uniform distribution over the interval, (t1 - t0) / sqrt(12).
     """
@@ -221,16 +244,17 @@ def find_rupture(
             continue
         t0, t1 = float(times_s[i - 1]), float(times_s[i])
         t_mid, err_mid = 0.5 * (t0 + t1), (t1 - t0) / math.sqrt(12.0)
-        hist = slice(max(i - 3, 0), i)
-        tt, ww = np.asarray(times_s[hist], float), np.asarray(neck_px[hist], float)
-        good = np.isfinite(ww)
-        if good.sum() >= 3 and np.ptp(ww[good]) > 0:
-            slope, icpt = np.polyfit(tt[good], ww[good], 1)
+        if faded is not None and faded[i]:
+            return RuptureEstimate(int(frames[i]), t1, err_mid)
+        tt, ww = np.asarray(times_s[:i], float), np.asarray(neck_px[:i], float)
+        edge = np.nonzero(np.isfinite(ww) & (ww >= EDGE_WIDTH_MIN_PX))[0][-3:]
+        if edge.size == 3 and edge[0] >= i - 5 and np.ptp(ww[edge]) > 0:
+            slope, icpt = np.polyfit(tt[edge], ww[edge], 1)
             if slope < 0:
                 t_zero = -icpt / slope
                 if t0 < t_zero < t1:
-                    resid = ww[good] - (slope * tt[good] + icpt)
-                    err = max(float(np.sqrt(np.sum(resid**2))) / abs(slope), 0.1 * (t1 - t0))
+                    resid = ww[edge] - (slope * tt[edge] + icpt)
+                    err = max(float(np.sqrt(np.sum(resid**2))) / abs(slope), 0.2 * (t1 - t0))
                     return RuptureEstimate(int(frames[i]), float(t_zero), min(err, err_mid))
         return RuptureEstimate(int(frames[i]), t_mid, err_mid)
     return None

@@ -17,6 +17,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+# Error of the fit that does not average out over the edge points of one frame (interpolation
+# of the half-level crossing, the non-circular half-level contour of a motion-blurred disc):
+# 0.003-0.009 px measured on the synthetic camera, added in quadrature to the statistical part.
+SYSTEMATIC_PX = 0.01
 # A fit is "lost" below this many edge points: a circle has 3 unknowns and the robust weights
 # need redundancy to find outliers.
 MIN_EDGE_POINTS = 12
@@ -33,7 +37,8 @@ class CircleFit:
     radius_px : float
         Radius, px.
     row_err_px, col_err_px, radius_err_px : float
-        One-sigma uncertainties from the fit residuals and the point geometry, px.
+        One-sigma uncertainties, px: the statistical part from the fit residuals and the point
+        geometry, plus ``SYSTEMATIC_PX`` in quadrature.
     n_edge_points : int
         Edge points that carried weight in the final fit.
     rms_px : float
@@ -291,7 +296,7 @@ def fit_granule(
         return None
     if not np.all(np.isfinite(params)) or not (0.5 * radius_px < params[2] < 2.0 * radius_px):
         return None
-    errs = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    errs = np.sqrt(np.clip(np.diag(cov), 0.0, None) + SYSTEMATIC_PX**2)
     n_used = int((weights > 0).sum())
     return CircleFit(
         float(params[0]), float(params[1]), float(params[2]), float(errs[0]), float(errs[1]),

@@ -26,7 +26,7 @@ from tqdm import tqdm
 from tracking._validate import FrameAccess, check_fraction, check_positive, frame_access
 from tracking.bridge import NeckMeasurement, find_rupture, measure_neck
 from tracking.errors import TrackFailure
-from tracking.granule import CircleFit, RayGrid, coarse_find, fast_median, fit_granule
+from tracking.granule import SYSTEMATIC_PX, CircleFit, RayGrid, coarse_find, fast_median, fit_granule
 from tracking.scene import SceneLines, estimate_background, find_scene_lines
 
 #: Columns of the Track table, in order (units in the names; see :func:`track_recording`).
@@ -66,7 +66,7 @@ class TrackSettings:
         The loop stops after the granule moved less than ``rest_speed_px`` per frame for this
         many frames after reaching the film or wall (it sticks).
     rest_speed_px : float
-        Speed below which the granule counts as at rest, px per frame.
+        Speed along the rows below which the granule counts as at rest, px per frame.
     max_lost_frames : int
         The loop stops after this many consecutive frames without a granule (left the view).
     """
@@ -115,8 +115,10 @@ class TrackMeta:
     rupture_t_s, rupture_t_err_s : float
         Sub-frame rupture time and its one-sigma uncertainty, s (NaN if no rupture).
     radius_free_px, radius_free_err_px : float
-        Granule radius over the free-fall frames (before the film) and the standard error of
-        that mean, px; ``granule diameter / (2 * radius_free_px)`` calibrates the scale.
+        Granule radius over the free-fall frames (before the film) and its one-sigma
+        uncertainty (standard error of the mean and the fit's systematic floor
+        :data:`tracking.granule.SYSTEMATIC_PX` in quadrature), px;
+        ``granule diameter / (2 * radius_free_px)`` calibrates the scale.
     n_frames : int
         Frames in the recording.
     n_decoded : int
@@ -165,6 +167,7 @@ class _Loop:
         self.rest_run = 0
         self.lost_run = 0
         self.dark_deficit = 0.8
+        self.faded_frames: set[int] = set()
         self.n_decoded = 0
 
     # -- per frame ------------------------------------------------------------------------
@@ -212,7 +215,18 @@ class _Loop:
             # The prediction was poor: cast the rays again from the first fit.
             fit = fit_granule(norm, (float(r0), float(c0)), (fit.row_px, fit.col_px), fit.radius_px,
                               self.grid, max_row_px=surface - margin, excluded_half_angle_rad=excl)
+        if fit is not None and not self.plausible(fit):
+            fit = None
         return fit, (norm, r0, c0)
+
+    def plausible(self, fit: CircleFit) -> bool:
+        """A fit is the granule if its radius matches the recent ones (6 %, at least 2 px) and
+        it lies where the rays were cast from (a fit far off the prediction locked on something
+        else: the film, a remnant, a bounce the prediction did not foresee)."""
+        if not self.history:
+            return True
+        ref = float(np.median([h[3] for h in self.history[-10:]]))
+        return abs(fit.radius_px - ref) <= max(2.0, 0.06 * ref)
 
     def coarse(self, frame: np.ndarray) -> tuple[float, float, float] | None:
         rows, cols = self.access.shape
@@ -316,7 +330,7 @@ def track_recording(
     track["t_s"] = access.times_s[track["frame"].to_numpy()]
     if not (track["quality"] != "lost").any():
         raise TrackFailure(f"{access.name}: no granule found in any analysed frame")
-    meta = _meta(track, lines, dry, n, loop.n_decoded, t_start)
+    meta = _meta(track, lines, dry, n, loop, t_start)
     return track, meta
 
 
@@ -342,6 +356,8 @@ def _analyse_frame(loop: _Loop, i: int, frame: np.ndarray) -> tuple[tuple, bool]
     if loop.bridge_active() and not in_film and roi is not None:
         neck = loop.neck(fit, roi)
     connected = bool(neck is not None and neck.connected)
+    if neck is not None and neck.faded:
+        loop.faded_frames.add(i)
     stop = _update_phase(loop, i, fit, in_film, touching, neck, connected)
     quality = "ok" if fit.arc_fraction >= s.min_partial_arc else "partial"
     neck_px = neck.neck_px if connected else math.nan
@@ -371,7 +387,8 @@ def _update_phase(loop: _Loop, i: int, fit: CircleFit, in_film: bool, touching: 
         loop.left_wall_frame = i
     if len(loop.history) >= 2 and loop.entered_film:
         (f0, r0, c0, _), (f1, r1, c1, _) = loop.history[-2], loop.history[-1]
-        speed = math.hypot(r1 - r0, c1 - c0) / max(f1 - f0, 1)
+        # At rest on the wall means no motion along the wall normal (the rows).
+        speed = abs(r1 - r0) / max(f1 - f0, 1)
         loop.rest_run = loop.rest_run + 1 if speed < s.rest_speed_px else 0
     if loop.rest_run >= s.rest_frames:
         return True
@@ -383,22 +400,24 @@ def _update_phase(loop: _Loop, i: int, fit: CircleFit, in_film: bool, touching: 
     return not (-fit.radius_px < fit.row_px < rows + fit.radius_px and 0 <= fit.col_px <= cols - 1)
 
 
-def _meta(track: pd.DataFrame, lines: SceneLines, dry: bool, n: int, n_decoded: int, t_start: float) -> TrackMeta:
+def _meta(track: pd.DataFrame, lines: SceneLines, dry: bool, n: int, loop: _Loop, t_start: float) -> TrackMeta:
     """Whole-recording results: rupture time from the neck history, free-fall radius."""
     rupture = None
     if track["bridge"].any():
         first = int(np.argmax(track["bridge"].to_numpy()))
         sub = track.iloc[first:]
         sub = sub[sub["quality"] != "lost"]
+        faded = sub["frame"].isin(loop.faded_frames).to_numpy()
         rupture = find_rupture(sub["frame"].to_numpy(), sub["t_s"].to_numpy(), sub["neck_px"].to_numpy(),
-                               sub["bridge"].to_numpy())
+                               sub["bridge"].to_numpy(), faded)
     free = track[(track["quality"] == "ok") & ~track["in_film"] & ~track["touching_wall"]]
     if track["in_film"].any() or track["touching_wall"].any():
         first_contact = int(track.loc[track["in_film"] | track["touching_wall"], "frame"].iloc[0])
         free = free[free["frame"] < first_contact]
     if len(free) >= 2:
         radius = float(free["radius_px"].mean())
-        radius_err = float(free["radius_px"].std(ddof=1) / math.sqrt(len(free)))
+        sem = float(free["radius_px"].std(ddof=1) / math.sqrt(len(free)))
+        radius_err = math.hypot(sem, SYSTEMATIC_PX)
     else:
         radius, radius_err = math.nan, math.nan
     return TrackMeta(
@@ -406,6 +425,6 @@ def _meta(track: pd.DataFrame, lines: SceneLines, dry: bool, n: int, n_decoded: 
         dry=dry, rupture_frame=None if rupture is None else rupture.frame,
         rupture_t_s=math.nan if rupture is None else rupture.t_s,
         rupture_t_err_s=math.nan if rupture is None else rupture.t_err_s,
-        radius_free_px=radius, radius_free_err_px=radius_err, n_frames=n, n_decoded=n_decoded,
+        radius_free_px=radius, radius_free_err_px=radius_err, n_frames=n, n_decoded=loop.n_decoded,
         elapsed_s=time.perf_counter() - t_start,
     )

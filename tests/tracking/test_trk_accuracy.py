@@ -1,0 +1,165 @@
+"""Tracker accuracy against the synthetic camera's ground truth (docs/tracking.md, issue 4)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from trk_scenes import centre_error, rendered, tracked
+
+from tracking.diagnostics import subpixel_bias
+
+FRAME_S = 1.0 / 4000.0
+WET = [("wet", 0), ("wet", 1), ("wet_late", 0), ("wet_late", 1), ("snap", 0), ("filament", 0)]
+IN_FILM_PHASES = ("penetration", "wall_contact", "emergence", "bridge")
+
+
+def _frames(kinds, phases):
+    parts = [tracked(k, s)[1] for k, s in kinds]
+    t = pd.concat(parts, ignore_index=True)
+    return t[t["true_phase"].isin(phases) & (t["quality"] != "lost")]
+
+
+def test_free_flight_centre_rms_and_honest_uncertainty():
+    free = _frames([("wet", 0), ("wet", 1), ("dry", 0), ("dry", 1)], ("approach",))
+    assert len(free) >= 40
+    err = centre_error(free)
+    # Target: 0.1 px RMS at the camera's default noise. Measured ~0.01 px.
+    assert np.sqrt(np.mean(err**2)) <= 0.1
+    # The reported one-sigma must not underestimate the real error: per axis the RMS error may
+    # exceed the mean reported sigma by at most 30 % (the sampling spread of an RMS over ~50
+    # frames is ~10 %).
+    for axis in ("row", "col"):
+        rms = np.sqrt(np.mean((free[f"{axis}_px"] - free[f"true_{axis}_px"]) ** 2))
+        assert rms <= 1.3 * free[f"{axis}_err_px"].mean()
+
+
+def test_centre_rms_in_film_and_with_bridge():
+    film = _frames(WET, IN_FILM_PHASES)
+    assert len(film) >= 40
+    # Target: 0.3 px RMS while the granule is in the film or carries the bridge. The largest
+    # single error is the wall-contact frame, whose exposure spans the stop: its image is the
+    # mean over the exposure, the truth the mid-exposure position.
+    assert np.sqrt(np.mean(centre_error(film) ** 2)) <= 0.3
+
+
+def test_no_subpixel_bias():
+    moving = _frames([("wet", 0), ("wet", 1), ("dry", 0), ("dry", 1), ("snap", 0)], ("approach", "flight"))
+    frac_true = moving["true_row_px"] % 1.0
+    err = (moving["row_px"] - moving["true_row_px"]).to_numpy()
+    bins = np.floor(frac_true * 5).astype(int)
+    # Pixel locking would make the error depend on where in the pixel the granule sits: the
+    # mean row error in each fifth of a pixel must stay within 0.02 px (the per-frame error is
+    # ~0.01 px, ~30 frames per bin).
+    for k in range(5):
+        assert abs(err[bins == k].mean()) <= 0.02
+    # And the measured fractional parts are as flat as the true ones (chi-square, 5 bins).
+    truth = subpixel_bias(moving.assign(row_px=moving["true_row_px"]), "row_px", n_bins=5)
+    measured = subpixel_bias(moving, "row_px", n_bins=5)
+    assert truth.flat
+    assert measured.flat
+
+
+@pytest.mark.parametrize("kind,seed", WET)
+def test_rupture_time_within_half_a_frame(kind, seed):
+    drop, _, meta = tracked(kind, seed)
+    t_true = drop.summary["t_rupture_s"]
+    assert meta.rupture_frame is not None
+    # Target: +-0.5 frame; the reported sigma must cover the error at 3 sigma.
+    assert abs(meta.rupture_t_s - t_true) <= 0.5 * FRAME_S
+    assert abs(meta.rupture_t_s - t_true) <= 3.0 * meta.rupture_t_err_s
+    assert meta.rupture_t_err_s <= 0.5 * FRAME_S
+
+
+def test_neck_width_within_one_px_while_wider_than_three():
+    t = pd.concat([tracked(k, s)[1] for k, s in WET], ignore_index=True)
+    wide = t[t["true_neck_px"] > 3.0]
+    measured = wide[wide["neck_px"].notna()]
+    # Every frame but the first of each bridge (the granule is still within 2 rows of the
+    # surface, no gap to measure) carries a neck width.
+    assert len(measured) >= len(wide) - len(WET)
+    assert np.abs(measured["neck_px"] - measured["true_neck_px"]).max() <= 1.0
+    # Honest uncertainty: the RMS error within 2x the mean reported sigma.
+    rms = np.sqrt(np.mean((measured["neck_px"] - measured["true_neck_px"]) ** 2))
+    assert rms <= 2.0 * measured["neck_err_px"].mean()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_faint_sub_pixel_filament_is_not_a_rupture(seed):
+    drop, t, meta = tracked("filament", seed)
+    thin = t[(t["true_neck_px"] > 0) & (t["true_neck_px"] < 1.0)]
+    assert len(thin) >= 2  # the filament (0.63 px) lingers for a few frames
+    # It stays connected, and its width comes from the deficit area within 0.3 px.
+    assert thin["bridge"].all()
+    assert np.abs(thin["neck_px"] - thin["true_neck_px"]).max() <= 0.3
+    assert abs(meta.rupture_t_s - drop.summary["t_rupture_s"]) <= 0.5 * FRAME_S
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_calibration_radius_within_0p3_percent(seed):
+    drop, _, meta = tracked("wet", seed)
+    true_radius = drop.summary["radius_px"]
+    # Target 0.3 % of the diameter (restitution scales with granule diameter / 2 R).
+    assert abs(meta.radius_free_px / true_radius - 1.0) <= 0.003
+    assert abs(meta.radius_free_px - true_radius) <= 3.0 * meta.radius_free_err_px
+
+
+@pytest.mark.parametrize("kind", ["wet", "dry", "stuck"])
+def test_wall_and_surface_lines(kind):
+    drop, _, meta = tracked(kind, 0)
+    s = drop.summary
+    # Sub-pixel lines: 0.1 px from the camera's rows (the wall texture and the film's grey band
+    # shift the half-level crossings by a few hundredths).
+    assert meta.wall_row_px == pytest.approx(s["wall_row_px"], abs=0.1)
+    assert meta.surface_row_px == pytest.approx(s["surface_row_px"], abs=0.1)
+    assert abs(meta.tilt_rad) < 1e-3
+    assert meta.dry == (kind == "dry")
+
+
+def test_dry_wall_no_bridge_search():
+    _, t, meta = tracked("dry", 0)
+    assert meta.dry and meta.surface_row_px == meta.wall_row_px
+    assert not t["bridge"].any() and t["neck_px"].isna().all() and t["neck_row_px"].isna().all()
+    assert meta.rupture_frame is None and np.isnan(meta.rupture_t_s)
+
+
+def test_granule_that_sticks():
+    drop, t, meta = tracked("stuck", 0)
+    resting = t[t["true_phase"] == "rest"]
+    assert len(resting) >= 10
+    # The background model keeps the scene behind the granule (it came from above): the resting
+    # granule is tracked as well as one in the film.
+    assert (resting["quality"] == "ok").all()
+    assert np.sqrt(np.mean(centre_error(resting) ** 2)) <= 0.3
+    # The loop stops once the granule has rested for rest_frames: most frames are never read.
+    assert meta.n_decoded < 0.5 * meta.n_frames
+    assert t["frame"].max() < meta.n_frames - 1
+
+
+def test_track_columns_and_flags():
+    _, t, _ = tracked("wet", 0)
+    from tracking.track import TRACK_COLUMNS
+
+    assert list(t.columns[: len(TRACK_COLUMNS)]) == list(TRACK_COLUMNS)
+    assert t["frame"].is_monotonic_increasing
+    np.testing.assert_allclose(t["t_s"], t["frame"] * FRAME_S)
+    assert set(t["quality"]) <= {"ok", "partial", "lost"}
+    # in_film exactly where the truth's phase puts the lowest point below the surface.
+    in_film_truth = t["true_phase"].isin(["penetration", "wall_contact"])
+    assert (t["in_film"] == in_film_truth).mean() >= 0.95
+    lost = t[t["quality"] == "lost"]
+    assert lost["row_px"].isna().all()
+
+
+def test_twelve_bit_camera():
+    from trk_scenes import CAMERA, recording
+
+    from tracking.track import track_recording
+
+    drop, _ = rendered("wet", 2, CAMERA.replace(bit_depth=12))
+    t, meta = track_recording(recording(drop))
+    truth = drop.truth.set_index("frame").loc[t["frame"]]
+    free = (truth["phase"] == "approach").to_numpy()
+    err = np.hypot(t["row_px"].to_numpy() - truth["row_px"].to_numpy(), t["col_px"].to_numpy() - truth["col_px"].to_numpy())
+    assert np.sqrt(np.nanmean(err[free] ** 2)) <= 0.1
+    assert abs(meta.rupture_t_s - drop.summary["t_rupture_s"]) <= 0.5 * FRAME_S
