@@ -210,8 +210,8 @@ def params_for_condition(condition: Mapping[str, object], base: ImpactParams, *,
     v_impact_m_s : float
         Measured mean impact speed, m/s.
     rupture_height_mm : float
-        Measured mean rupture height, mm; used only when the base rupture rule takes a
-        given height and ``use_measured_rupture`` is true.
+        Measured mean rupture height, mm; used only when it is positive, the base rupture
+        rule takes a given height and ``use_measured_rupture`` is true.
     use_measured_rupture : bool
         See above.
 
@@ -226,7 +226,8 @@ def params_for_condition(condition: Mapping[str, object], base: ImpactParams, *,
         value = condition.get(column)
         if value is not None and pd.notna(value):
             changes[field_name] = float(value) * to_si
-    if use_measured_rupture and math.isfinite(rupture_height_mm) and _takes_rupture_height(base):
+    if (use_measured_rupture and math.isfinite(rupture_height_mm) and rupture_height_mm > 0
+            and _takes_rupture_height(base)):
         changes["rupture_height_m"] = rupture_height_mm * 1e-3
     return base.replace(**changes)
 
@@ -396,7 +397,8 @@ def layer_sweeps(table: pd.DataFrame, settings: CompareSettings, *, n_points: in
                  progress: Callable[[int], None] | None = None) -> pd.DataFrame:
     """Simulated e_n and energy parts vs layer thickness for every liquid of a compare table.
 
-    One curve per group of the non-layer condition columns (viscosity, surface tension, ...),
+    One curve per group of the non-layer condition columns (viscosity, surface tension, ...)
+    of the wet conditions (dry ones have no liquid; every curve starts on a dry wall),
     at the group's mean measured impact speed, from a dry wall to 1.2 times the thickest
     measured layer or, when the granule sticks below :data:`STICKING_SEARCH_MAX_M`, to 1.1
     times the sticking thickness if that is further. With a given-height rupture rule and
@@ -427,7 +429,10 @@ def layer_sweeps(table: pd.DataFrame, settings: CompareSettings, *, n_points: in
         raise ValueError(f"n_points must be >= 2 for a curve, got {n_points}")
     simulator = simulator or default_simulator()
     group_columns = [c for c in CURVE_GROUP_COLUMNS if c in table.columns]
-    groups = table.groupby(group_columns, dropna=False, sort=True) if group_columns else [((), table)]
+    wet = table[table["layer_thickness_mm"] > 0]
+    curves_of = wet if len(wet) else table  # a dry wall has no liquid: it starts every curve
+    groups = (curves_of.groupby(group_columns, dropna=False, sort=True) if group_columns
+              else [((), curves_of)])
     rows = []
     for curve, (key, group) in enumerate(groups):
         key = key if isinstance(key, tuple) else (key,)

@@ -80,13 +80,18 @@ def plot_e_n_vs_layer(table: pd.DataFrame, sweeps: pd.DataFrame, path: Path) -> 
         for column in group_columns:
             value = frame[column].iloc[0]
             mask &= (table[column] == value).to_numpy() | (pd.isna(value) & table[column].isna()).to_numpy()
-        measured = table[mask]
+        measured = table[mask & (table["layer_thickness_mm"] > 0).to_numpy()]
         yerr = np.vstack([measured["e_n_mean"] - measured["e_n_ci_low"],
                           measured["e_n_ci_high"] - measured["e_n_mean"]])
         ax.errorbar(measured["layer_thickness_mm"] * 1e3, measured["e_n_mean"], yerr=yerr,
                     fmt="o", color=color, capsize=3, label="measured mean, 95 % CI")
         ax.plot(measured["layer_thickness_mm"] * 1e3, measured["e_n_sim"], "x", color=color,
                 label="simulated at the measured conditions")
+    dry = table[table["layer_thickness_mm"] == 0]
+    if len(dry):
+        yerr = np.vstack([dry["e_n_mean"] - dry["e_n_ci_low"], dry["e_n_ci_high"] - dry["e_n_mean"]])
+        ax.errorbar(np.zeros(len(dry)), dry["e_n_mean"], yerr=yerr, fmt="s", color="k",
+                    capsize=3, label="measured mean, dry wall")
     ax.set_xlabel("layer thickness $h_s$ (µm)")
     ax.set_ylabel("restitution coefficient $e_n$")
     ax.set_ylim(bottom=0)

@@ -49,6 +49,13 @@ REPORTED_PACKAGES = (
     "tifffile", "click",
 )
 
+#: compare.csv columns of the main table (those present); the full table is folded below it
+COMPARE_SUMMARY_COLUMNS = (
+    "condition", "layer_thickness_mm", "viscosity_mPas", "surface_tension_mN_m", "n_ok",
+    "v_impact_m_s", "e_n_mean", "e_n_ci_low", "e_n_ci_high", "e_n_sim", "e_n_residual",
+    "inside_ci", "rupture_height_mm", "rupture_height_mm_sim", "stuck_fraction", "stuck_sim",
+)
+
 #: drops.csv columns shown in the per-drop table (those present)
 DROP_COLUMNS = (
     "video", "status", "e_n", "e_n_err", "v_impact_m_s", "v_rebound_m_s", "stuck",
@@ -221,17 +228,45 @@ def _section(anchor: str, heading: str, body: str) -> str:
 
 def _conditions_body(inputs: ReportInputs) -> str:
     parts = []
-    if "compare" in inputs.tables:
+    table = inputs.tables.get("compare")
+    if table is not None:
+        parts.append(f"<p>{_compare_summary(table)}</p>")
+        fit = inputs.settings.get("compare", {}).get("fit")
+        if fit:
+            parts.append(f"<p>{_fit_summary(fit)}</p>")
         parts.append("<p class=\"note\">e_n_residual = measured mean - simulated; inside_ci: "
                      "the simulated e_n lies inside the 95 % confidence interval of the "
-                     "measured mean.</p>")
-        parts.append(_table_html(inputs.tables["compare"]))
+                     "measured mean. Rupture heights in mm above the film.</p>")
+        shown = [c for c in COMPARE_SUMMARY_COLUMNS if c in table]
+        parts.append(_table_html(table[shown]))
+        parts.append("<details><summary>Full comparison table (compare.csv)</summary>"
+                     f"{_table_html(table)}</details>")
     else:
         parts.append("<p class=\"bad\">No compare.csv: run <code>wetimpact compare</code>.</p>")
     if "stats" in inputs.tables:
         parts.append("<details><summary>Full statistics table (stats.csv)</summary>"
                      f"{_table_html(inputs.tables['stats'])}</details>")
     return "\n".join(parts)
+
+
+def _compare_summary(table: pd.DataFrame) -> str:
+    inside = table["inside_ci"].astype(str).str.lower().eq("true") if "inside_ci" in table else None
+    if inside is None or "e_n_residual" not in table:
+        return f"{len(table)} conditions compared."
+    rms = float(np.sqrt(np.nanmean(np.square(table["e_n_residual"].astype(float)))))
+    return (f"The simulated e_n lies inside the measured 95 % confidence interval for "
+            f"<b>{int(inside.sum())} of {len(table)}</b> conditions; rms of measured minus "
+            f"simulated e_n: <b>{rms:.4f}</b>.")
+
+
+def _fit_summary(fit: dict) -> str:
+    values = ", ".join(
+        f"{html.escape(name)} = {entry['value']:.4g} ± {entry['stderr']:.2g} {html.escape(entry['unit'])}"
+        for name, entry in fit.get("fitted", {}).items())
+    return (f"Model fitted by least squares: {values}; rms e_n residual "
+            f"{fit['rms_e_n_before']:.4f} &rarr; {fit['rms_e_n_after']:.4f} "
+            f"(chi2 {fit['chi2_before']:.3g} &rarr; {fit['chi2_after']:.3g}). "
+            "The table shows the fitted model.")
 
 
 def _figures_body(paths: list[Path], *, thumbnail: bool) -> str:
@@ -278,7 +313,8 @@ def _table_html(table: pd.DataFrame) -> str:
     for column in shown.columns:
         if pd.api.types.is_float_dtype(shown[column]):
             shown[column] = shown[column].map(_format_number)
-    return shown.to_html(index=False, escape=True, na_rep="", border=0)
+    return ('<div class="scroll">'
+            + shown.to_html(index=False, escape=True, na_rep="", border=0) + "</div>")
 
 
 def _format_number(value: float) -> str:
