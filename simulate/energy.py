@@ -59,17 +59,17 @@ def segment_work(setup: ImpactSetup, record: SegmentRecord) -> dict[str, float]:
     return work
 
 
-def ledger(setup: ImpactSetup, records: Sequence[SegmentRecord]) -> tuple[pd.DataFrame,
-                                                                          pd.DataFrame]:
-    """Per-phase force work and per-phase energy balance.
+def ledger(setup: ImpactSetup, records: Sequence[SegmentRecord]) -> tuple[
+        dict[tuple[str, str], float], list[dict[str, float | str]]]:
+    """Per-phase force work and per-phase energy balance, as plain Python data.
 
     Returns
     -------
-    energy : DataFrame
-        ``phase, force, work_j, dissipated_j``, one row per phase and active force.
-    balance : DataFrame
+    work : dict
+        (phase, force) -> work of that force in that interval (J).
+    balance : list of dict
         ``phase, t_start_s, t_end_s, kinetic_start_j, kinetic_end_j, work_j, residual_j``,
-        one row per phase that happened plus a ``"total"`` row.
+        one per interval that happened plus a ``"total"`` row; residual = ΔE_kin - Σ work.
     """
     m = setup.mass_kg
     work: dict[tuple[str, str], float] = {}
@@ -87,11 +87,8 @@ def ledger(setup: ImpactSetup, records: Sequence[SegmentRecord]) -> tuple[pd.Dat
         else:
             spans[phase][1], spans[phase][3] = run.t_end, ke1
     order = {p: i for i, p in enumerate(PHASES)}
-    energy = pd.DataFrame(
-        [{"phase": p, "force": f, "work_j": w, "dissipated_j": -w}
-         for (p, f), w in sorted(work.items(), key=lambda kv: (order[kv[0][0]], kv[0][1]))],
-        columns=["phase", "force", "work_j", "dissipated_j"])
-    rows = []
+    work = dict(sorted(work.items(), key=lambda kv: (order[kv[0][0]], kv[0][1])))
+    rows: list[dict[str, float | str]] = []
     for phase in sorted(spans, key=order.__getitem__):
         t0, t1, ke0, ke1 = spans[phase]
         w = float(sum(v for (p, _), v in work.items() if p == phase))
@@ -99,10 +96,24 @@ def ledger(setup: ImpactSetup, records: Sequence[SegmentRecord]) -> tuple[pd.Dat
                      "kinetic_end_j": ke1, "work_j": w, "residual_j": (ke1 - ke0) - w})
     if rows:
         w_all = float(sum(work.values()))
-        ke0, ke1 = rows[0]["kinetic_start_j"], rows[-1]["kinetic_end_j"]
+        ke0, ke1 = float(rows[0]["kinetic_start_j"]), float(rows[-1]["kinetic_end_j"])
         rows.append({"phase": "total", "t_start_s": rows[0]["t_start_s"],
                      "t_end_s": rows[-1]["t_end_s"], "kinetic_start_j": ke0,
                      "kinetic_end_j": ke1, "work_j": w_all, "residual_j": (ke1 - ke0) - w_all})
-    balance = pd.DataFrame(rows, columns=["phase", "t_start_s", "t_end_s", "kinetic_start_j",
-                                          "kinetic_end_j", "work_j", "residual_j"])
-    return energy, balance
+    return work, rows
+
+
+ENERGY_COLUMNS = ["phase", "force", "work_j", "dissipated_j"]
+BALANCE_COLUMNS = ["phase", "t_start_s", "t_end_s", "kinetic_start_j", "kinetic_end_j",
+                   "work_j", "residual_j"]
+
+
+def energy_table(work: dict[tuple[str, str], float]) -> pd.DataFrame:
+    """The work dict as a DataFrame ``phase, force, work_j, dissipated_j`` (J)."""
+    return pd.DataFrame([{"phase": p, "force": f, "work_j": w, "dissipated_j": -w}
+                         for (p, f), w in work.items()], columns=ENERGY_COLUMNS)
+
+
+def balance_table(rows: Sequence[dict[str, float | str]]) -> pd.DataFrame:
+    """The balance rows as a DataFrame (columns :data:`BALANCE_COLUMNS`)."""
+    return pd.DataFrame(list(rows), columns=BALANCE_COLUMNS)

@@ -63,6 +63,8 @@ def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
             return records, "rebound", ""  # no bridge can form: rupture at the surface
         origin = setup.origin_m(spec)
         y = x - origin
+        if spec.name == "dry_flight" and y <= 0.0:
+            return records, "rebound", ""  # zero-overlap release: already back at x = 0
         scale = setup.length_scale_m(spec)
         run = integrate_segment(
             acceleration(setup, spec), t, y, v, events=exit_events(setup, spec),
@@ -127,8 +129,8 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
             spans[-1] = PhaseSpan(rec.spec.phase, spans[-1].t_start_s, rec.run.t_end, event)
         else:
             spans.append(PhaseSpan(rec.spec.phase, t0, rec.run.t_end, event))
-    energy, balance = ledger(setup, records)
-    gravity_work = float(energy.loc[energy["force"] == "gravity", "work_j"].sum())
+    work, balance = ledger(setup, records)
+    gravity_work = sum(w for (_, force), w in work.items() if force == "gravity")
     ke0 = 0.5 * m * v_impact**2
     ke_r = 0.5 * m * v_rebound**2
     rupture_t = t_events.get("rupture", math.nan) if not stuck else math.nan
@@ -138,7 +140,7 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
     ruptured = not stuck and not setup.dry
     if ruptured and math.isnan(rupture_t):
         rupture_t = surface_t  # the bridge could not form at all (toroidal limit 0)
-    residual = float(balance["residual_j"].iloc[-1]) if len(balance) else 0.0
+    residual = float(balance[-1]["residual_j"]) if balance else 0.0
     message = failure or (STATUS_MESSAGES[status] + (
         f" ({records[-1].run.event or records[-1].run.status} in {records[-1].spec.name})"
         if stuck else ""))
@@ -152,7 +154,7 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
         rupture_height_m=setup.rupture_height_m if ruptured else math.nan,
         rupture_reason=setup.rupture_reason if ruptured else "",
         t_end_s=last.t_end, max_overlap_m=_max_overlap(records), phases=tuple(spans),
-        t_events=t_events, energy=energy, energy_balance=balance, energy_residual_j=residual,
+        t_events=t_events, work_j=work, balance_rows=tuple(balance), energy_residual_j=residual,
         kinetic_impact_j=ke0, kinetic_rebound_j=ke_r, potential_gain_j=-gravity_work,
         dissipated_total_j=ke0 - ke_r + gravity_work, status=status, message=message,
         nfev=sum(r.run.nfev for r in records), nsteps=sum(r.run.nsteps for r in records),

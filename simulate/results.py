@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from simulate.bridge import BridgeGeometry, neck_radius_series
+from simulate.energy import balance_table, energy_table
 from simulate.params import ImpactParams
 from simulate.stepper import dense_increment
 
@@ -122,12 +123,10 @@ class SimulationResult:
         The intervals as they happened.
     t_events : dict
         Event name -> time (s) of every segment exit.
-    energy : pandas.DataFrame
-        Work of each force in each interval: columns ``phase``, ``force``, ``work_j``
-        (negative: taken from the granule), ``dissipated_j`` (= -work_j).
-    energy_balance : pandas.DataFrame
-        Per interval and ``"total"``: ``phase, t_start_s, t_end_s, kinetic_start_j,
-        kinetic_end_j, work_j, residual_j`` with residual = ΔE_kin - Σ work.
+    work_j : dict
+        (phase, force) -> work of the force in that interval (J); as a table: ``energy``.
+    balance_rows : tuple of dict
+        Per-interval energy balance; as a table: ``energy_balance``.
     energy_residual_j : float
         Residual of the whole impact (J).
     kinetic_impact_j, kinetic_rebound_j, potential_gain_j, dissipated_total_j : float
@@ -155,8 +154,8 @@ class SimulationResult:
     max_overlap_m: float
     phases: tuple[PhaseSpan, ...]
     t_events: dict[str, float]
-    energy: pd.DataFrame
-    energy_balance: pd.DataFrame
+    work_j: dict[tuple[str, str], float]
+    balance_rows: tuple[dict[str, float | str], ...]
     energy_residual_j: float
     kinetic_impact_j: float
     kinetic_rebound_j: float
@@ -169,6 +168,27 @@ class SimulationResult:
     nrejected: int
     dense: DenseTrajectory = field(repr=False)
     bridge_geometry: BridgeGeometry | None = field(repr=False, default=None)
+
+    @property
+    def energy(self) -> pd.DataFrame:
+        """Work of each force in each interval: ``phase, force, work_j, dissipated_j`` (J).
+
+        work_j < 0: energy taken from the granule; dissipated_j = -work_j.
+        """
+        return energy_table(self.work_j)
+
+    @property
+    def energy_balance(self) -> pd.DataFrame:
+        """Per interval and ``"total"``: ``phase, t_start_s, t_end_s, kinetic_start_j,
+        kinetic_end_j, work_j, residual_j`` with residual = ΔE_kin - Σ work (J)."""
+        return balance_table(self.balance_rows)
+
+    def dissipated_by_force(self) -> dict[str, float]:
+        """Energy taken by each force over the whole impact (J), -Σ_intervals work."""
+        out: dict[str, float] = {}
+        for (_, force), w in self.work_j.items():
+            out[force] = out.get(force, 0.0) - w
+        return out
 
     @property
     def success(self) -> bool:

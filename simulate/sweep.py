@@ -1,0 +1,218 @@
+"""Parameter sweeps over any flat parameter, on several processes, and the sticking thickness.
+
+* :func:`sweep` runs the Cartesian product of parameter values (flat names of
+  :meth:`simulate.params.ImpactParams.replace`) and returns one table row per impact.
+* :func:`sticking_thickness` finds h_st, the thinnest film on which the granule sticks, by a
+  coarse scan and bisection on the stuck flag (paper Fig 9); :func:`sticking_curve` does it
+  for several viscosities / velocities at once.
+
+Work is spread over ``processes`` worker processes (default 2, the machine's cores) in
+chunks; below ``MIN_PARALLEL`` impacts it stays in this process, where the pool start-up
+would cost more than it saves.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import multiprocessing
+import os
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from simulate.integrate import simulate_impact
+from simulate.params import ImpactParams
+from simulate.results import SimulationResult
+
+#: fewer impacts than this run in-process
+MIN_PARALLEL = 24
+
+#: summary columns of a sweep row (SI), besides the swept parameters and energy parts
+ROW_KEYS = ("e_n", "stuck", "v_impact_m_s", "v_rebound_m_s", "t_wall_contact_s",
+            "t_rupture_s", "rupture_height_m", "energy_residual_j", "kinetic_impact_j",
+            "kinetic_rebound_j", "potential_gain_j", "dissipated_total_j", "status", "nsteps",
+            "nfev")
+
+
+def result_row(result: SimulationResult) -> dict[str, Any]:
+    """One table row: summary values plus ``dissipated_<force>_j`` summed over the intervals."""
+    summary = result.summary()
+    row = {k: summary[k] for k in ROW_KEYS}
+    for force, value in result.dissipated_by_force().items():
+        row[f"dissipated_{force}_j"] = value
+    return row
+
+
+def _run_one(params: ImpactParams) -> dict[str, Any]:
+    return result_row(simulate_impact(params))
+
+
+def _run_chunk(chunk: list[ImpactParams]) -> list[dict[str, Any]]:
+    return [_run_one(p) for p in chunk]
+
+
+def _pool(processes: int) -> ProcessPoolExecutor:
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
+    context = multiprocessing.get_context(method)
+    return ProcessPoolExecutor(max_workers=processes, mp_context=context)
+
+
+def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
+                processes: int = 2, progress: bool = False, desc: str = "impacts",
+                min_parallel: int = MIN_PARALLEL) -> list[Any]:
+    """Apply a chunk function to items on ``processes`` workers, keeping the order.
+
+    Parameters
+    ----------
+    func : callable
+        Takes a list of items and returns a list of results of the same length (must be a
+        module-level function so that it can be sent to a worker).
+    items : sequence
+    processes : int
+        Worker processes (>= 1); 1 or few items run in this process.
+    progress : bool
+        Show a tqdm progress bar.
+    desc : str
+        Progress-bar label.
+    min_parallel : int
+        Fewer items than this run in this process.
+    """
+    if processes < 1:
+        raise ValueError(f"parameter `processes` = {processes!r} must be >= 1")
+    items = list(items)
+    if processes == 1 or len(items) < min_parallel:
+        out: list[Any] = []
+        for item in tqdm(items, desc=desc, disable=not progress, unit="impact"):
+            out.extend(func([item]))
+        return out
+    n_chunks = min(len(items), processes * 8)
+    bounds = np.linspace(0, len(items), n_chunks + 1).astype(int)
+    chunks = [items[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
+    results: list[list[Any]] = [[] for _ in chunks]
+    with _pool(processes) as pool, tqdm(total=len(items), desc=desc, disable=not progress,
+                                        unit="impact") as bar:
+        futures = {pool.submit(func, chunk): i for i, chunk in enumerate(chunks)}
+        for future in as_completed(futures):
+            i = futures[future]
+            results[i] = future.result()
+            bar.update(len(chunks[i]))
+    return list(itertools.chain.from_iterable(results))
+
+
+def sweep(base: ImpactParams, grid: Mapping[str, Sequence[Any]], *, processes: int = 2,
+          progress: bool = False) -> pd.DataFrame:
+    """Simulate every combination of the given parameter values.
+
+    Parameters
+    ----------
+    base : ImpactParams
+        Parameters not swept.
+    grid : mapping of flat parameter name -> values
+        E.g. ``{"layer_thickness_m": np.linspace(0, 1e-3, 100)}``; several names give the
+        Cartesian product.
+    processes : int
+        Worker processes.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    DataFrame
+        One row per impact: the swept parameters, then :data:`ROW_KEYS` and
+        ``dissipated_<force>_j`` columns (J, summed over the intervals; NaN where a force
+        did not act).
+    """
+    if not grid:
+        raise ValueError("parameter `grid` must name at least one parameter to sweep")
+    names = list(grid)
+    combos = list(itertools.product(*(list(grid[n]) for n in names)))
+    params = [base.replace(**dict(zip(names, combo, strict=True))) for combo in combos]
+    rows = map_impacts(_run_chunk, params, processes=processes, progress=progress)
+    table = pd.DataFrame(rows)
+    for i, name in enumerate(names):
+        table.insert(i, name, [c[i] for c in combos])
+    return table
+
+
+def _stuck_chunk(chunk: list[ImpactParams]) -> list[bool]:
+    return [simulate_impact(p).stuck for p in chunk]
+
+
+def sticking_thickness(base: ImpactParams, *, high_m: float = 5e-3, xtol_m: float = 0.1e-6,
+                       n_scan: int = 12) -> float:
+    """Sticking thickness h_st: the thinnest film on which the granule sticks (m).
+
+    A log-spaced scan of ``n_scan`` thicknesses up to ``high_m`` finds the first stuck
+    film; bisection on the stuck flag then narrows it to ``xtol_m``.
+
+    Parameters
+    ----------
+    base : ImpactParams
+        Everything but the film thickness.
+    high_m : float
+        Thickest film tried (m).
+    xtol_m : float
+        Bracket width at the end (m).
+    n_scan : int
+        Thicknesses in the coarse scan.
+
+    Returns
+    -------
+    float
+        h_st (m); 0 if it sticks even on a dry wall, inf if it rebounds from ``high_m``.
+    """
+    if not (high_m > 0 and xtol_m > 0):
+        raise ValueError("parameters `high_m` and `xtol_m` must be > 0")
+    if simulate_impact(base.replace(layer_thickness_m=0.0)).stuck:
+        return 0.0
+    scan = np.geomspace(min(10e-6, high_m), high_m, n_scan)
+    low = 0.0
+    high = math.inf
+    for h in scan:
+        if simulate_impact(base.replace(layer_thickness_m=float(h))).stuck:
+            high = float(h)
+            break
+        low = float(h)
+    if math.isinf(high):
+        return math.inf
+    while high - low > xtol_m:
+        mid = 0.5 * (low + high)
+        if simulate_impact(base.replace(layer_thickness_m=mid)).stuck:
+            high = mid
+        else:
+            low = mid
+    return 0.5 * (low + high)
+
+
+def _sticking_chunk(chunk: list[tuple[ImpactParams, float, float]]) -> list[float]:
+    return [sticking_thickness(p, high_m=hi, xtol_m=tol) for p, hi, tol in chunk]
+
+
+def sticking_curve(base: ImpactParams, grid: Mapping[str, Sequence[Any]], *,
+                   high_m: float = 5e-3, xtol_m: float = 0.1e-6, processes: int = 2,
+                   progress: bool = False) -> pd.DataFrame:
+    """h_st for every combination of parameter values (e.g. viscosity x velocity, Fig 9).
+
+    Returns
+    -------
+    DataFrame
+        The swept parameters and ``sticking_thickness_m``.
+    """
+    names = list(grid)
+    combos = list(itertools.product(*(list(grid[n]) for n in names)))
+    items = [(base.replace(**dict(zip(names, c, strict=True))), high_m, xtol_m) for c in combos]
+    values = map_impacts(_sticking_chunk, items, processes=processes, progress=progress,
+                         desc="sticking thickness", min_parallel=2)
+    table = pd.DataFrame({n: [c[i] for c in combos] for i, n in enumerate(names)})
+    table["sticking_thickness_m"] = values
+    return table
+
+
+def default_processes() -> int:
+    """min(2, CPU count): the machine's two cores."""
+    return max(1, min(2, os.cpu_count() or 1))
