@@ -241,8 +241,8 @@ class SceneRenderer:
             below = np.clip(rows - g.surface_row_px + 0.5, 0.0, 1.0)
             rest = rest * (1.0 - c.mirror_strength * mirror * below)
         alpha, distance = disc_coverage(rows, cols, row, col, R)
-        inner = np.clip(1.0 - (distance / R) ** 2, 0.0, 1.0)
-        granule = c.granule_transmission * (1.0 + 0.6 * inner)
+        outer = np.minimum(distance / R, 1.0) ** 6  # light refracted round the limb
+        granule = c.granule_transmission * (1.0 + c.limb_glow * outer)
         if c.specular_core > 0:
             granule = granule + c.specular_core * np.exp(
                 -0.5 * (distance / (c.specular_core_radius * R)) ** 2)

@@ -53,7 +53,8 @@ class CameraSettings:
     bit_depth : int
         8 (uint8 frames) or 12 (uint16 frames holding 0..4095).
     background_level : float
-        Backlight level at the frame centre as a fraction of full scale.
+        Backlight level at the frame centre as a fraction of full scale; above 1 the
+        background saturates, as in many real recordings (shared/realdata's MRAW).
     gradient : float
         Relative fall of the illumination from the top to the bottom of the frame (linear).
     vignetting : float
@@ -77,9 +78,14 @@ class CameraSettings:
     Look of the scene (transmissions are fractions of the local backlight)
     ----------------------------------------------------------------------
     granule_transmission : float
-        Brightness of the granule rim (opaque, dark).
+        Brightness of the darkest part of the granule (opaque, dark).
+    limb_glow : float
+        Relative brightening of the granule towards its edge (as u^6, u = distance / radius):
+        the real backlit sphere in shared/realdata is darkest at half radius and about 2.5
+        times brighter just inside its edge.
     specular_core : float
-        Peak extra brightness of the bright central core of a backlit sphere (0: none).
+        Peak extra brightness of the bright central core of a backlit sphere (0: none); the
+        real sphere's core saturates the sensor.
     specular_core_radius : float
         Gaussian radius of the core as a fraction of the granule radius.
     film_transmission : float
@@ -131,9 +137,10 @@ class CameraSettings:
     flicker_hz: float = 100.0
     dust_specks: int = 6
     noise: bool = True
-    granule_transmission: float = 0.1
-    specular_core: float = 0.7
-    specular_core_radius: float = 0.2
+    granule_transmission: float = 0.09
+    limb_glow: float = 1.5
+    specular_core: float = 0.9
+    specular_core_radius: float = 0.15
     film_transmission: float = 0.55
     wall_transmission: float = 0.16
     wall_texture: float = 0.25
@@ -165,12 +172,15 @@ class CameraSettings:
                  self.wall_band_px, "must be in [0, rows / 2)")
         _require(0 <= self.col_centre_px <= self.cols - 1, name, "col_centre_px",
                  self.col_centre_px, "must lie inside the frame")
-        for field in ("background_level", "granule_transmission", "film_transmission",
+        _require(0 < self.background_level <= 2, name, "background_level",
+                 self.background_level, "must be in (0, 2] (above 1 the background saturates)")
+        for field in ("granule_transmission", "film_transmission",
                       "wall_transmission", "liquid_transmission", "gradient", "vignetting",
                       "flicker_amplitude", "mirror_strength", "wall_texture"):
             value = getattr(self, field)
             _require(0 <= value <= 1, name, field, value, "must be in [0, 1]")
-        for field in ("blur_sigma_px", "read_noise_e", "specular_core", "liquid_lens_core",
+        for field in ("blur_sigma_px", "read_noise_e", "specular_core", "limb_glow",
+                      "liquid_lens_core",
                       "meniscus_height", "satellite_fraction"):
             value = getattr(self, field)
             _require(math.isfinite(value) and value >= 0, name, field, value, "must be >= 0")

@@ -17,7 +17,7 @@ from simulate.camera_settings import CameraSettings
 from camera_motions import KinkedMotion
 
 CLEAN = CameraSettings(noise=False, dust_specks=0, specular_core=0.0, mirror_strength=0.0,
-                       gradient=0.0, vignetting=0.0, wall_texture=0.0)
+                       limb_glow=0.0, gradient=0.0, vignetting=0.0, wall_texture=0.0)
 
 
 def _instants(row: float, col: float, n: int = 1, **liquid: float) -> Instants:
@@ -53,7 +53,7 @@ def test_half_level_edge_lies_on_the_circle(radius: float) -> None:
     renderer = SceneRenderer(CLEAN, geometry, rig_seed=0)
     row, col = 200.0, 120.4
     frame = renderer.transmission(_instants(row, col))
-    inside = CLEAN.granule_transmission * 1.0  # rim transmission at the edge (no core)
+    inside = CLEAN.granule_transmission  # flat silhouette: no limb glow, no core
     half = 0.5 * (1.0 + inside)
     line = frame[int(row)].astype(np.float64)
     cols = np.arange(line.size)
