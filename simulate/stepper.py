@@ -136,6 +136,7 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
     g_old = [ev.func(y, v) for ev in events]
     h = min(first_step, max_step, t_stop - t0)
     rejected_last = False
+    h_prev, err_prev = 0.0, 1e-4
     while True:
         if run.nsteps + run.nrejected >= max_steps:
             run.status = "step_limit"
@@ -196,7 +197,15 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
             run.h_last = h
             return run
         _store(run, t, h, y, v, qy, qv)
-        factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err**-0.2)
+        # step control: the standard factor, and Gustafsson's predictive one (as in Hairer's
+        # RADAU5), whichever is smaller; the latter follows a step size that keeps
+        # shrinking (the 1/gap lubrication approach) instead of growing into rejections
+        err_c = max(err, 1e-10)
+        factor = min(MAX_FACTOR, SAFETY * err_c**-0.2)
+        if h_prev > 0.0:
+            factor = min(factor, SAFETY * (h / h_prev) * err_c**-0.2 * (err_prev / err_c) ** 0.2)
+        factor = max(factor, MIN_FACTOR)
+        h_prev, err_prev = h, max(err_c, 1e-4)
         if rejected_last:
             factor = min(factor, 1.0)
         rejected_last = False
