@@ -26,6 +26,7 @@ from restitution.batch import condition_columns as batch_condition_columns
 from restitution.errors import RestitutionError
 from restitution.outputs import write_json, write_table
 from simulate.params import ImpactParams
+from simulate.sweep import sticking_thickness
 
 if TYPE_CHECKING:
     from simulate.results import SimulationResult
@@ -352,45 +353,6 @@ CURVE_GROUP_COLUMNS = tuple(c for c in CONDITION_TO_PARAM if c != "layer_thickne
 #: thickest film searched for the sticking point, m (about 1.7 granule diameters)
 STICKING_SEARCH_MAX_M = 3e-3
 
-#: bisection steps of the sticking-thickness search (3 mm / 2^12 < 1 um)
-STICKING_BISECTIONS = 12
-
-
-def sticking_thickness_m(params: ImpactParams, simulator: Simulator, *,
-                         upper_m: float = STICKING_SEARCH_MAX_M,
-                         rupture_height_m: Callable[[float], float] | None = None) -> float:
-    """Thinnest film on which the simulated granule sticks, by bisection on the stuck flag.
-
-    Parameters
-    ----------
-    params : ImpactParams
-        Everything but the layer thickness.
-    simulator : callable
-    upper_m : float
-        Thickest film searched, m.
-    rupture_height_m : callable, optional
-        Given rupture height (m) as a function of the thickness (m), for a "given" rule.
-
-    Returns
-    -------
-    float
-        h_st in m, to within ``upper_m / 2**STICKING_BISECTIONS``; NaN if the granule still
-        rebounds at ``upper_m``.
-    """
-    def stuck(layer_m: float) -> bool:
-        changes: dict[str, float] = {"layer_thickness_m": layer_m}
-        if rupture_height_m is not None and math.isfinite(rupture_height_m(layer_m)):
-            changes["rupture_height_m"] = rupture_height_m(layer_m)
-        return bool(simulator(params.replace(**changes)).stuck)
-
-    if not stuck(upper_m):
-        return math.nan
-    low, high = 0.0, upper_m
-    for _ in range(STICKING_BISECTIONS):
-        middle = 0.5 * (low + high)
-        low, high = (low, middle) if stuck(middle) else (middle, high)
-    return 0.5 * (low + high)
-
 
 def layer_sweeps(table: pd.DataFrame, settings: CompareSettings, *, n_points: int = 30,
                  simulator: Simulator | None = None,
@@ -403,7 +365,9 @@ def layer_sweeps(table: pd.DataFrame, settings: CompareSettings, *, n_points: in
     measured layer or, when the granule sticks below :data:`STICKING_SEARCH_MAX_M`, to 1.1
     times the sticking thickness if that is further. With a given-height rupture rule and
     measured heights, the rupture height at each thickness is interpolated linearly between
-    the measured conditions of the group (held constant beyond them).
+    the measured conditions of the group (held constant beyond them). The sticking thickness
+    comes from :func:`simulate.sweep.sticking_thickness` at the rupture height of the
+    thickest measured condition (it always runs the real simulator).
 
     Parameters
     ----------
@@ -454,11 +418,10 @@ def layer_sweeps(table: pd.DataFrame, settings: CompareSettings, *, n_points: in
                 use_measured_rupture=settings.use_measured_rupture,
             )
 
-        given = settings.use_measured_rupture and _takes_rupture_height(settings.base_params)
-        h_st_m = sticking_thickness_m(
-            params_at(0.0), simulator,
-            rupture_height_m=(lambda h_m: height_mm(h_m * 1e3) * 1e-3) if given else None)
-        top_mm = 1.2 * float(group["layer_thickness_mm"].max())
+        thickest_mm = float(group["layer_thickness_mm"].max())
+        h_st_m = sticking_thickness(params_at(thickest_mm), high_m=STICKING_SEARCH_MAX_M)
+        h_st_m = h_st_m if math.isfinite(h_st_m) else math.nan
+        top_mm = 1.2 * thickest_mm
         if math.isfinite(h_st_m):
             top_mm = max(top_mm, 1.1 * h_st_m * 1e3)
         for layer_mm in np.linspace(0.0, top_mm, n_points):
