@@ -44,7 +44,7 @@ LEADING_COLUMNS = (
 )
 #: further result columns, after the condition fields
 TRAILING_COLUMNS = (
-    "e_n_err_fit", "e_n_err_window", "v_impact_err_m_s", "v_rebound_err_m_s", "dry",
+    "e_n_err_fit", "e_n_err_window", "v_impact_err_m_s", "v_rebound_err_m_s", "rupture_source", "dry",
     "layer_thickness_image_mm", "n_approach", "n_rebound", "n_frames", "track_file",
     "elapsed_s", "path",
 )

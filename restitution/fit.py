@@ -64,6 +64,10 @@ class FitSettings:
     rest_window_s, rest_speed_m_s : float
         A drop whose bridge never ruptures counts as stuck only when its smoothed speed
         stays below ``rest_speed_m_s`` over the last ``rest_window_s`` of the track.
+    rupture_lag_frames : float
+        How many frame intervals the detected rupture instant may be off (a bridge remnant
+        seen in the first frame after rupture); the rupture-time error is at least
+        this span as a uniform distribution, ``rupture_lag_frames / sqrt(3)`` frames.
     """
 
     approach_window_s: float = 6.0e-3
@@ -77,6 +81,7 @@ class FitSettings:
     margin_factor: float = 2.0
     rest_window_s: float = 2.0e-3
     rest_speed_m_s: float = 0.02
+    rupture_lag_frames: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("approach_window_s", "rebound_window_s", "surface_margin_m", "gravity_sigma_m_s2"):
@@ -206,6 +211,7 @@ class _Windows:
     rebound: np.ndarray
     rupture_t_s: float
     rupture_t_err_s: float
+    rupture_source: str
 
 
 @dataclass(frozen=True)
@@ -234,6 +240,10 @@ class ImpactFit:
         Instant of bridge rupture (dry: loss of wall contact), s from frame 0; NaN when stuck.
     rupture_height_m : float
         Height of the granule's lowest point above the film surface at rupture, m.
+    rupture_source : str
+        Where the rupture instant came from: ``"tracker"`` (TrackMeta), ``"bridge_flags"``
+        (last bridge frame), ``"kinematics"`` (start of free flight, no bridge seen),
+        ``"wall_release"`` (dry), ``""`` (stuck / failed).
     stuck, dry : bool
         Whether the granule stuck, and whether the wall was dry.
     n_approach, n_rebound : int
@@ -256,6 +266,7 @@ class ImpactFit:
     t_contact_s: float = np.nan
     t_rupture_s: float = np.nan
     rupture_height_m: float = np.nan
+    rupture_source: str = ""
     stuck: bool = False
     dry: bool = False
     n_approach: int = 0
@@ -286,6 +297,7 @@ class ImpactFit:
             "t_impact_ms": self.t_contact_s * 1e3,
             "t_rupture_ms": self.t_rupture_s * 1e3,
             "rupture_height_mm": self.rupture_height_m * 1e3,
+            "rupture_source": self.rupture_source,
             "n_approach": self.n_approach,
             "n_rebound": self.n_rebound,
         }
@@ -354,19 +366,62 @@ def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
         if after.size == 0:
             raise FitError("no free rebound frames after the wall contact")
         rebound = _leading_run(free, int(after[0]))
-        return _Windows(approach, _limit(rebound, t, s.rebound_window_s), np.nan, np.nan)
-    rupture_t, rupture_err = kin.rupture_t_s, kin.rupture_t_err_s
+        return _Windows(approach, _limit(rebound, t, s.rebound_window_s), np.nan, np.nan, "wall_release")
+    rupture_t, rupture_err, source = kin.rupture_t_s, kin.rupture_t_err_s, "tracker"
     if not np.isfinite(rupture_t):
-        rupture_t, rupture_err = _rupture_from_bridge(table, free, first_reach)
+        (rupture_t, rupture_err), source = _rupture_from_bridge(table, free, first_reach), "bridge_flags"
+    if not np.isfinite(rupture_t):
+        (rupture_t, rupture_err), source = _rupture_from_kinematics(kin, free, first_reach, s), "kinematics"
     if not np.isfinite(rupture_t):
         _require_rest(table, s)
-        return _Windows(approach, np.array([], dtype=int), np.nan, np.nan)
+        return _Windows(approach, np.array([], dtype=int), np.nan, np.nan, "")
     after = np.flatnonzero(free & (t > rupture_t))
     if after.size == 0:
         raise FitError(f"no free-flight frames after the rupture at {rupture_t * 1e3:.3f} ms")
     rebound = _leading_run(free, int(after[0]))
-    err = rupture_err if np.isfinite(rupture_err) else 0.0
-    return _Windows(approach, _limit(rebound, t, s.rebound_window_s), rupture_t, err)
+    frame_s = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    err = max(rupture_err if np.isfinite(rupture_err) else 0.0, s.rupture_lag_frames * frame_s / np.sqrt(3.0))
+    return _Windows(approach, _limit(rebound, t, s.rebound_window_s), rupture_t, err, source)
+
+
+def _rupture_from_kinematics(kin: Kinematics, free: np.ndarray, first_reach: int,
+                             s: FitSettings) -> tuple[float, float]:
+    """Rupture instant from the kinematics when no bridge was seen: the start of free flight.
+
+    While the bridge pulls, the granule decelerates much faster than g. A parabola is fitted
+    to the last ``rebound_window_s`` of the free rebound run (surely after rupture); going
+    backwards, each earlier frame joins the fit while it lies within ``clip_sigma`` noise
+    sigmas of the fit's prediction (one outlier frame is stepped over). The first frame that
+    does not is still pulled by the bridge; the rupture is put halfway between it and the
+    next frame.
+    """
+    t, x, err = _columns(kin, np.arange(len(kin.table)))
+    after = np.flatnonzero(free[first_reach + 1:]) + first_reach + 1
+    if after.size == 0:
+        return np.nan, np.nan
+    run = _leading_run(free, int(after[0]))
+    tail = run[t[run] >= t[run[-1]] - s.rebound_window_s]
+    if run.size < s.min_frames + 2 or tail.size < s.min_frames:
+        return np.nan, np.nan
+    k = int(np.searchsorted(run, tail[0]))
+    while k > 0:
+        idx = _limit(run[k:], t, s.rebound_window_s)
+        fit = fit_flight(t[idx], x[idx], err[idx], t_ref_s=float(t[idx[0]]), settings=s)
+        if fit.params[1] >= 0:
+            return np.nan, np.nan  # not flying upward: no rebound
+        noise = max(fit.rms_m, float(np.nanmedian(err[idx])) if np.isfinite(err[idx]).any() else 0.0)
+
+        def fits(j: int) -> bool:
+            return abs(x[run[j]] - float(fit.position(t[run[j]]))) <= s.clip_sigma * noise
+
+        if fits(k - 1):
+            k -= 1
+        elif k >= 2 and fits(k - 2):
+            k -= 2  # a single outlier frame; fit_flight rejects it from now on
+        else:
+            break
+    before = t[run[k] - 1] if run[k] > 0 else t[run[k]]
+    return 0.5 * (before + t[run[k]]), (t[run[k]] - before) / np.sqrt(12.0)
 
 
 def _require_rest(table: pd.DataFrame, s: FitSettings) -> None:
@@ -444,7 +499,8 @@ def _single(kin: Kinematics, s: FitSettings) -> ImpactFit:
     return ImpactFit(
         success=True, status="ok", message="", e_n=e_n, e_n_err=e_err, e_n_err_fit=e_err,
         e_n_err_window=0.0, v_m_s=v, v_err_m_s=v_err, v_r_m_s=v_r, v_r_err_m_s=v_r_err,
-        t_contact_s=t_contact, t_rupture_s=t_release, rupture_height_m=height, stuck=False,
+        t_contact_s=t_contact, t_rupture_s=t_release, rupture_height_m=height,
+        rupture_source=win.rupture_source, stuck=False,
         dry=kin.dry, n_approach=int(approach.used.sum()), n_rebound=int(rebound.used.sum()),
         approach=approach, rebound=rebound,
     )

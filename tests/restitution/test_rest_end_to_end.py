@@ -4,8 +4,9 @@ Fast subset (default): 8 drops over dry, thin, thick and sticking conditions, re
 :func:`simulate.camera_compose.render_motion` from motions with exactly known v, v_R
 (rest_synthetic.HermiteMotion), written as AVI with sidecars and run through
 :func:`restitution.batch.process_recordings` (the code path of `wetimpact process`).
-Slow: a 50-drop condition of the paper's case through the real simulator
-(:func:`simulate.camera.render_batch`).
+Through the real simulator (:func:`simulate.camera.render_batch`): 2 drops each of dry,
+thin (200 um), thick (500 um) and sticking (1 mm, 100 mPa s) by default; slow: 20 drops
+each, and a 50-drop condition of the paper's case.
 
 Tolerances are the issue's: median |e_n - e_true| <= 0.005, 95th percentile <= 0.015
 (over 8 drops the maximum is used, which is stricter), |v - v_true| / v_true <= 0.5 %,
@@ -84,29 +85,65 @@ def test_process_recovers_the_truth_across_conditions(tmp_path: Path) -> None:
     assert np.max(np.abs(pulls)) <= 3.0
 
 
-@pytest.mark.slow
-def test_fifty_drop_condition_through_the_simulator(tmp_path: Path) -> None:
+#: simulator conditions (layer m, viscosity Pa s) of the paper's range
+SIMULATED = {
+    "dry": (0.0, 4.5e-3),
+    "thin": (200e-6, 4.5e-3),
+    "thick": (500e-6, 4.5e-3),
+    "sticking": (1e-3, 0.1),
+}
+
+
+def _simulated_batch(tmp_path: Path, condition: str, n_drops: int, jobs: int = 1) -> tuple[pd.DataFrame, pd.DataFrame]:
     from simulate.camera import render_batch
     from simulate.params import ImpactParams
 
-    params = ImpactParams.paper_default().replace(layer_thickness_m=200e-6)
-    paths = render_batch(params, 50, tmp_path / "recs", fmt="avi", seed=11)
-    result = process_recordings(paths, tmp_path / "out", ProcessSettings(figures=False), jobs=2)
-    drops = result.drops
-    truth = pd.DataFrame([json.loads(p.with_name(p.name.split(".")[0] + ".truth.json").read_text()) for p in paths])
+    layer, viscosity = SIMULATED[condition]
+    params = ImpactParams.paper_default().replace(layer_thickness_m=layer, viscosity_pa_s=viscosity)
+    paths = render_batch(params, n_drops, tmp_path / "recs", fmt="avi", seed=11)
+    result = process_recordings(paths, tmp_path / "out", ProcessSettings(figures=False), jobs=jobs)
     assert result.failures == []
+    truth = pd.DataFrame([json.loads(p.with_name(p.name.split(".")[0] + ".truth.json").read_text())
+                          for p in paths])
+    return result.drops, truth
+
+
+def _check_against_truth(drops: pd.DataFrame, truth: pd.DataFrame) -> None:
     assert drops["stuck"].astype(bool).tolist() == truth["stuck"].astype(bool).tolist()
     err = np.abs(drops["e_n"].to_numpy(float) - truth["e_n"].to_numpy(float))
     assert np.median(err) <= 0.005
     assert np.percentile(err, 95) <= 0.015
     v_rel = np.abs(drops["v_impact_m_s"].to_numpy(float) / truth["v_impact_m_s"].to_numpy(float) - 1)
     assert np.max(v_rel) <= 0.005
+    bouncing = ~truth["stuck"].astype(bool).to_numpy()
+    if bouncing.sum() >= 2:
+        pulls = (drops["e_n"].to_numpy(float) - truth["e_n"].to_numpy(float))[bouncing] / drops["e_n_err"].to_numpy(float)[bouncing]
+        # reported sigma not smaller than the real spread (small samples: no drop beyond 3 sigma)
+        assert np.max(np.abs(pulls)) <= 3.0
+
+
+@pytest.mark.parametrize("condition", list(SIMULATED))
+def test_simulated_drops_fast_subset(tmp_path: Path, condition: str) -> None:
+    drops, truth = _simulated_batch(tmp_path, condition, n_drops=2)
+    _check_against_truth(drops, truth)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("condition", list(SIMULATED))
+def test_simulated_conditions_twenty_drops(tmp_path: Path, condition: str) -> None:
+    drops, truth = _simulated_batch(tmp_path, condition, n_drops=20, jobs=2)
+    _check_against_truth(drops, truth)
+
+
+@pytest.mark.slow
+def test_fifty_drop_condition_through_the_simulator(tmp_path: Path) -> None:
+    drops, truth = _simulated_batch(tmp_path, "thin", n_drops=50, jobs=2)
+    _check_against_truth(drops, truth)
     pulls = (drops["e_n"].to_numpy(float) - truth["e_n"].to_numpy(float)) / drops["e_n_err"].to_numpy(float)
-    assert np.std(pulls[np.isfinite(pulls)]) <= 1.2  # reported sigma not smaller than the real spread
+    assert np.std(pulls) <= 1.2  # reported sigma not smaller than the real spread (50 drops)
 
     from restitution.stats import per_condition
 
     stats = per_condition(drops, ["layer_thickness_mm", "viscosity_mPas"])
     assert len(stats) == 1
-    true_mean = truth["e_n"].mean()
-    assert stats.loc[0, "e_n_ci_low"] <= true_mean <= stats.loc[0, "e_n_ci_high"]
+    assert stats.loc[0, "e_n_ci_low"] <= truth["e_n"].mean() <= stats.loc[0, "e_n_ci_high"]

@@ -9,6 +9,8 @@ end-to-end budget, which the fit alone must meet with a wide margin.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from rest_synthetic import make_drop
@@ -93,3 +95,19 @@ def test_failure_is_a_value_with_a_reason() -> None:
     assert "never reaches" in f.message
     assert np.isnan(f.e_n)
     assert f.as_row()["error"] == f.message
+
+
+@pytest.mark.parametrize("condition", ["thin", "thick"])
+def test_rupture_is_found_from_the_kinematics_when_no_bridge_was_seen(condition: str) -> None:
+    errors, lags = [], []
+    for seed in range(6):
+        track, meta, truth = make_drop(seed=seed, **CONDITIONS[condition])
+        blind = dataclasses.replace(meta, rupture_t_s=np.nan, rupture_t_err_s=np.nan, rupture_frame=None)
+        f = fit_impact(to_physical(track.assign(bridge=False), blind, mm_per_px=0.025))
+        assert f.success and not f.stuck and f.rupture_source == "kinematics"
+        errors.append(abs(f.e_n - truth.e_n))
+        lags.append(abs(f.t_rupture_s - truth.t_rupture_s) * 4000)
+    # the start of free flight is found within 1.5 frames, so v_R is evaluated at most
+    # g * 1.5 / fps = 3.7 mm/s away from the rupture: e_n within 0.005 (the median)
+    assert max(lags) <= 1.5
+    assert max(errors) <= 0.005
