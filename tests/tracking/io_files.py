@@ -48,6 +48,12 @@ def pack_12bit(frames: np.ndarray) -> bytes:
     return packed.tobytes()
 
 
+def unpack_12bit_reference(packed: np.ndarray) -> np.ndarray:
+    """12-bit big-endian unpacking written differently from the reader: via a bit array."""
+    bits = np.unpackbits(np.asarray(packed, dtype=np.uint8)).reshape(-1, 12).astype(np.uint16)
+    return (bits * 2 ** np.arange(11, -1, -1, dtype=np.uint16)).sum(axis=1).astype(np.uint16)
+
+
 def cihx_text(n: int, shape: tuple[int, int], storage_bits: int, effective_bits: int,
               record_rate: float | str = 4000, skip: int = 1, shutter_ns: int = 20000) -> bytes:
     """A ``.cihx`` header laid out like the real FASTCAM one (preamble + XML)."""

@@ -220,3 +220,17 @@ def test_experiment_json_with_invalid_json(tiff: Path) -> None:
 def test_bad_arguments(tiff: Path, kwargs: dict, problem: str) -> None:
     with pytest.raises(RecordingError, match=rf"arguments: {problem}"):
         open_recording(tiff, **kwargs)
+
+
+def test_image_folder_with_duplicate_numbers(tmp_path: Path) -> None:
+    folder = write_image_folder(tmp_path / "rec", make_frames(3, SHAPE))
+    (folder / "img_1.png").rename(folder / "other_1.png")
+    write_image_folder(folder, make_frames(2, SHAPE))  # img_0, img_1 again
+    with pytest.raises(RecordingError, match="same frame number"):
+        open_frames(folder)
+
+
+def test_folder_without_images(tmp_path: Path) -> None:
+    (tmp_path / "rec").mkdir()
+    (tmp_path / "rec" / "notes.txt").write_text("x")
+    _fails(tmp_path / "rec", "no numbered images", fps=4000)

@@ -220,3 +220,23 @@ def test_video_frames_in_order_use_no_seek(tmp_path: Path, monkeypatch: pytest.M
     assert seeks == []
     np.testing.assert_array_equal(source[2], frames[2])  # a jump back seeks once
     assert seeks == [2]
+
+
+def test_image_folder_with_gaps_keeps_camera_numbers(tmp_path: Path) -> None:
+    import cv2
+
+    frames = make_frames(4, SHAPE)
+    folder = tmp_path / "every_10th"
+    folder.mkdir()
+    for number, frame in zip([0, 10, 20, 21], frames):
+        cv2.imwrite(str(folder / f"{number:04d}.png"), frame)
+    rec = open_recording(folder, fps=1000)
+    np.testing.assert_array_equal(rec.frames.frame_numbers, [0, 10, 20, 21])
+    np.testing.assert_allclose(rec.times_s, [0, 0.010, 0.020, 0.021])
+    np.testing.assert_array_equal(rec.frames[2], frames[2])
+
+
+def test_contiguous_numbers_are_implicit(tmp_path: Path) -> None:
+    rec = open_recording(write_image_folder(tmp_path / "rec", _frames(8)), fps=1000)
+    assert rec.frames.frame_numbers is None
+    np.testing.assert_allclose(rec.times_s, np.arange(N) / 1000)

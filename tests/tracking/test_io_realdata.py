@@ -7,17 +7,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from io_files import unpack_12bit_reference
 
 from tracking.io import RecordingError, open_recording
 
 pytestmark = pytest.mark.realdata
-
-
-def _unpack_12bit_by_bits(raw: bytes, shape: tuple[int, int]) -> np.ndarray:
-    """12-bit big-endian unpacking written differently from the reader: via a bit array."""
-    bits = np.unpackbits(np.frombuffer(raw, dtype=np.uint8)).reshape(-1, 12)
-    weights = 2 ** np.arange(11, -1, -1, dtype=np.uint16)
-    return (bits.astype(np.uint16) * weights).sum(axis=1).astype(np.uint16).reshape(shape)
 
 
 def test_photron_mraw_ball_30kfps(realdata: Path) -> None:
@@ -31,7 +25,8 @@ def test_photron_mraw_ball_30kfps(realdata: Path) -> None:
     raw = (folder / "ball_12bit.mraw").read_bytes()
     frame_bytes = 384 * 384 * 3 // 2
     for index in (0, 7, 14):
-        expected = _unpack_12bit_by_bits(raw[index * frame_bytes : (index + 1) * frame_bytes], (384, 384))
+        packed = np.frombuffer(raw[index * frame_bytes : (index + 1) * frame_bytes], np.uint8)
+        expected = unpack_12bit_reference(packed).reshape(384, 384)
         np.testing.assert_array_equal(src[index], expected)
     frames = src[:]
     assert frames.max() == 4095 and frames.min() > 0  # 12-bit values, not rescaled to 16 bit

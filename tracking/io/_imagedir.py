@@ -1,7 +1,9 @@
 """Folders of numbered single images (``frame_000001.tif``, ``0001.png``, ...).
 
 Frames are ordered by the last run of digits in the file name (``img_2.png`` before
-``img_10.png``); every image must have the first image's shape and dtype. TIFFs are read with
+``img_10.png``); every image must have the first image's shape and dtype. When the numbers
+have gaps (every 10th frame exported), they are kept as ``frame_numbers`` and the
+recording's times follow them. TIFFs are read with
 tifffile, PNGs with OpenCV (``IMREAD_UNCHANGED``, so 16-bit PNGs stay 16-bit).
 """
 
@@ -35,7 +37,15 @@ def numbered_images(folder: Path) -> list[Path]:
     suffixes = [p.suffix.lower().replace(".tiff", ".tif") for p in found]
     main = max(set(suffixes), key=suffixes.count)
     chosen = [p for p, s in zip(found, suffixes) if s == main]
-    return sorted(chosen, key=lambda p: (int(_NUMBER.search(p.stem).group(1)), p.name))
+    return sorted(chosen, key=lambda p: (image_number(p), p.name))
+
+
+def image_number(path: Path) -> int:
+    """The frame number in an image's name: its last run of digits."""
+    match = _NUMBER.search(path.stem)
+    if match is None:
+        raise RecordingError(path, "image name carries no frame number")
+    return int(match.group(1))
 
 
 def read_image(path: Path) -> np.ndarray:
@@ -86,6 +96,12 @@ class ImageFolderSource(FrameSource):
         self._dtype = first.dtype
         self._bit_depth = bit_depth_of(first.dtype)
         self._header = {}
+        numbers = np.array([image_number(p) for p in self._files], dtype=np.int64)
+        if len(np.unique(numbers)) != len(numbers):
+            duplicate = self._files[int(np.flatnonzero(np.diff(numbers) == 0)[0]) + 1]
+            raise RecordingError(duplicate, "two images in the folder carry the same frame number")
+        if np.any(np.diff(numbers) != 1):
+            self._frame_numbers = numbers
 
     def _read_frame(self, index: int) -> np.ndarray:
         path = self._files[index]

@@ -41,6 +41,7 @@ class FrameSource(ABC):
     _bit_depth: int
     _header: dict[str, Any]
     _timestamps_s: np.ndarray | None = None
+    _frame_numbers: np.ndarray | None = None
 
     # -- what a reader implements ---------------------------------------------------------
     @abstractmethod
@@ -82,6 +83,18 @@ class FrameSource(ABC):
         if self._timestamps_s is None:
             return None
         return self._timestamps_s.copy()
+
+    @property
+    def frame_numbers(self) -> np.ndarray | None:
+        """The camera's number of every frame (shape (n,), increasing), or None if implicit.
+
+        Set where the file names the frames and the numbers may have gaps (a folder holding
+        every 10th exported image): frame ``i`` was taken ``frame_numbers[i] -
+        frame_numbers[0]`` camera periods after frame 0.
+        """
+        if self._frame_numbers is None:
+            return None
+        return self._frame_numbers.copy()
 
     @property
     def header(self) -> Mapping[str, Any]:

@@ -103,11 +103,16 @@ class Recording:
         """Time of every frame in s from frame 0, shape (n,).
 
         The per-frame timestamps when the file has them and the fps was not given by the
-        user (cli, sidecar or experiment.json); ``frame / fps`` otherwise.
+        user (cli, sidecar or experiment.json); else ``(number - first number) / fps`` when
+        the frames carry camera numbers with gaps (see :attr:`FrameSource.frame_numbers`);
+        else ``frame / fps``.
         """
         stamps = self.frames.timestamps_s
         if stamps is not None and self.fps_source in ("header", "timestamps"):
             return stamps
+        numbers = self.frames.frame_numbers
+        if numbers is not None:
+            return (numbers - numbers[0]) / self.fps
         return np.arange(len(self.frames)) / self.fps
 
     def close(self) -> None:
