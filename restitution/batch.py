@@ -45,7 +45,7 @@ LEADING_COLUMNS = (
 #: further result columns, after the condition fields
 TRAILING_COLUMNS = (
     "e_n_err_fit", "e_n_err_window", "v_impact_err_m_s", "v_rebound_err_m_s", "rupture_source", "dry",
-    "layer_thickness_image_mm", "n_approach", "n_rebound", "n_frames", "track_file",
+    "layer_thickness_image_mm", "n_approach", "n_rebound", "n_frames", "track_file", "figure_files",
     "elapsed_s", "path",
 )
 RESULT_COLUMNS = frozenset(LEADING_COLUMNS + TRAILING_COLUMNS)
@@ -182,8 +182,11 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
             if settings.figures:
                 from restitution.plots import save_overlay, save_velocity_curve
 
-                save_velocity_curve(kin, fit, out / "figures" / "drops" / f"{video}_vx.png", title=video)
-                save_overlay(rec.frames, track, meta, fit, out / "figures" / "drops" / f"{video}_overlay.png")
+                figures = [
+                    save_velocity_curve(kin, fit, out / "figures" / "drops" / f"{video}_vx.png", title=video),
+                    save_overlay(rec.frames, track, meta, fit, out / "figures" / "drops" / f"{video}_overlay.png"),
+                ]
+                row["figure_files"] = ";".join(str(p.relative_to(out)) for p in figures)
     except Exception as exc:  # one bad recording must become an error row, never end the batch
         log.debug("recording %s failed", path, exc_info=True)
         row = {**_conditions_from_files(Path(path), settings), **row}
@@ -205,6 +208,17 @@ def order_columns(drops: pd.DataFrame) -> pd.DataFrame:
 def condition_columns(drops: pd.DataFrame) -> list[str]:
     """The condition fields of a drops table: every column that is not a result column."""
     return [c for c in drops.columns if c not in RESULT_COLUMNS]
+
+
+def _outputs_exist(out: Path, row: dict[str, Any], figures: bool) -> bool:
+    """Whether every per-drop file of a cached row (track table, figures if wanted) is in DIR."""
+    names = [str(row.get("track_file", ""))]
+    figure_files = row.get("figure_files")
+    if figures:
+        if not (isinstance(figure_files, str) and figure_files):
+            return False
+        names += figure_files.split(";")
+    return all(name and (out / name).is_file() for name in names)
 
 
 def _write_tables(out: Path, drops: pd.DataFrame) -> None:
@@ -266,7 +280,7 @@ def process_recordings(
     settings_dict = settings.as_dict()
     keys = [input_key(p, settings_dict) for p in recordings]
     rows: list[dict[str, Any] | None] = [load_cached_row(out, n, k) for n, k in zip(names, keys)]
-    rows = [r if r is not None and (out / str(r.get("track_file", ""))).is_file() else None for r in rows]
+    rows = [r if r is not None and _outputs_exist(out, r, settings.figures) else None for r in rows]
     todo = [i for i, r in enumerate(rows) if r is None]
     if todo:
         with open_executor(jobs=jobs, scheduler=scheduler) as executor:

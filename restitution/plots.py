@@ -56,7 +56,7 @@ def save_velocity_curve(kin: Kinematics, fit: ImpactFit, path: Path, *, title: s
     -------
     Path
     """
-    fig = Figure(figsize=(6.4, 4.2))
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
     table = kin.table
     ax.plot(table["x_m"] * 1e3, table["v_m_s"], ".-", color="0.55", lw=0.8, ms=3, label="measured (smoothed)")
@@ -75,7 +75,6 @@ def save_velocity_curve(kin: Kinematics, fit: ImpactFit, path: Path, *, title: s
     ax.set_xlabel("displacement x (mm)")
     ax.set_ylabel("velocity v (m/s, downward > 0)")
     ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
     return _save(fig, path)
 
 
@@ -90,6 +89,9 @@ def _key_frames(track: pd.DataFrame, meta: TrackMeta, fit: ImpactFit) -> list[in
         if np.isfinite(instant):
             picks.append(int(ok.index[np.argmin(np.abs(t - instant))]))
     picks.append(int(ok["row_px"].idxmax()))
+    bridged = ok.index[ok["bridge"].astype(bool)] if "bridge" in ok.columns else []
+    if len(bridged):
+        picks.append(int(bridged[-1]))  # the last frame with a neck
     if fit.rebound is not None:
         picks.append(int(ok.index[np.argmin(np.abs(t - fit.rebound.t_s[-1]))]))
     return sorted(set(picks))
@@ -149,8 +151,16 @@ def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit:
     return atomic_write(path, write)
 
 
+def _series_label(group: str | None, key: Any) -> str | None:
+    if group is None or key is None:
+        return None
+    if isinstance(key, float) and np.isnan(key):
+        return f"{group} not given (dry)"
+    return f"{group} = {key:g}" if isinstance(key, (int, float)) else f"{group} = {key}"
+
+
 def _series_plot(stats: pd.DataFrame, x: str, group: str | None, xlabel: str, title: str, path: Path) -> Path:
-    fig = Figure(figsize=(6.0, 4.2))
+    fig = Figure(figsize=(6.0, 4.2), layout="constrained")
     ax = fig.add_subplot()
     groups: Sequence[tuple[Any, pd.DataFrame]] = (
         list(stats.groupby(group, dropna=False)) if group and group in stats.columns else [(None, stats)]
@@ -159,7 +169,7 @@ def _series_plot(stats: pd.DataFrame, x: str, group: str | None, xlabel: str, ti
         part = part.sort_values(x)
         lo = (part["e_n_mean"] - part["e_n_ci_low"]).clip(lower=0)
         hi = (part["e_n_ci_high"] - part["e_n_mean"]).clip(lower=0)
-        label = f"{group} = {key:g}" if isinstance(key, (int, float)) and group else (None if key is None else f"{group} = {key}")
+        label = _series_label(group, key)
         ax.errorbar(part[x], part["e_n_mean"], yerr=[lo, hi], fmt="o-", capsize=3, label=label)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("restitution coefficient e_n (mean, 95 % CI)")
@@ -167,7 +177,6 @@ def _series_plot(stats: pd.DataFrame, x: str, group: str | None, xlabel: str, ti
     ax.set_title(title, fontsize=9)
     if groups and groups[0][0] is not None:
         ax.legend(fontsize=7)
-    fig.tight_layout()
     return _save(fig, path)
 
 
@@ -208,7 +217,7 @@ def save_stats_figures(stats: pd.DataFrame, drops: pd.DataFrame, condition_colum
 
 
 def _distribution_plot(stats: pd.DataFrame, drops: pd.DataFrame, path: Path) -> Path:
-    fig = Figure(figsize=(max(4.0, 1.1 * len(stats) + 2), 4.2))
+    fig = Figure(figsize=(max(4.0, 1.1 * len(stats) + 2), 4.6), layout="constrained")
     ax = fig.add_subplot()
     rng = np.random.default_rng(0)
     for k, (_, cond) in enumerate(stats.iterrows()):
@@ -219,5 +228,4 @@ def _distribution_plot(stats: pd.DataFrame, drops: pd.DataFrame, path: Path) -> 
     ax.set_xticks(range(len(stats)), [str(label) for label in stats["condition_label"]], rotation=30, ha="right", fontsize=7)
     ax.set_ylabel("e_n per drop")
     ax.set_title("e_n distribution per condition", fontsize=9)
-    fig.tight_layout()
     return _save(fig, path)

@@ -143,7 +143,8 @@ def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.D
     Returns
     -------
     pandas.DataFrame
-        One row per condition: the condition fields, ``condition_label``, ``n``, ``n_ok``,
+        One row per condition: the condition fields, ``condition_label`` (the ``condition``
+        field, or the fields that differ between conditions), ``n``, ``n_ok``,
         ``n_failed``, ``n_stuck``, ``e_n_mean``, ``e_n_std``, ``e_n_median``, ``e_n_q25``,
         ``e_n_q75``, ``e_n_ci_low``, ``e_n_ci_high`` (bootstrap 95 % CI of the mean),
         ``e_n_err_median`` (median per-drop uncertainty), ``stuck_fraction``,
@@ -157,8 +158,19 @@ def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.D
     for values, group in groups:
         values = values if isinstance(values, tuple) else (values,)
         cond = dict(zip(keys, values))
-        rows.append({**cond, "condition_label": _label(cond), **_summary(group)})
-    return pd.DataFrame(rows)
+        rows.append({**cond, "condition_label": "", **_summary(group)})
+    table = pd.DataFrame(rows)
+    table["condition_label"] = _labels(table, keys)
+    return table
+
+
+def _labels(table: pd.DataFrame, keys: Sequence[str]) -> list[str]:
+    """Short condition names: the free ``condition`` label if it tells the groups apart,
+    else the condition fields that differ between the groups."""
+    if "condition" in keys and table["condition"].nunique(dropna=False) == len(table):
+        return [str(v) for v in table["condition"]]
+    varying = [k for k in keys if table[k].nunique(dropna=False) > 1]
+    return [_label({k: row[k] for k in varying}) for _, row in table.iterrows()]
 
 
 #: drops.csv columns the statistics need

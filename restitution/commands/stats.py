@@ -31,7 +31,8 @@ def stats(run_dir: Path, group_by: tuple[str, ...], no_figures: bool) -> None:
     keys = run.group_by
     click.echo(f"{len(run.stats)} conditions from {len(run.drops)} drops "
                f"(grouped by {', '.join(keys) or 'nothing'})")
-    shown = [*keys, "n_ok", "n_stuck", "e_n_mean", "e_n_ci_low", "e_n_ci_high"]
+    varying = [k for k in keys if run.stats[k].nunique(dropna=False) > 1] or keys[:1]
+    shown = [*varying, "n_ok", "n_stuck", "e_n_mean", "e_n_ci_low", "e_n_ci_high"]
     click.echo(run.stats[shown].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     for path in run.files:
         click.echo(f"wrote {path}")
