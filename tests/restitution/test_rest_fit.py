@@ -111,3 +111,11 @@ def test_rupture_is_found_from_the_kinematics_when_no_bridge_was_seen(condition:
     # g * 1.5 / fps = 3.7 mm/s away from the rupture: e_n within 0.005 (the median)
     assert max(lags) <= 1.5
     assert max(errors) <= 0.005
+
+
+def test_a_track_that_ends_while_moving_is_not_called_stuck() -> None:
+    track, meta, truth = make_drop(seed=2, **CONDITIONS["thin"])
+    cut = track[track["t_s"] < truth.t_contact_s + 2e-3]  # ends inside the bridge phase
+    blind = dataclasses.replace(meta, rupture_t_s=np.nan, rupture_t_err_s=np.nan, rupture_frame=None)
+    f = fit_impact(to_physical(cut, blind, mm_per_px=0.025))
+    assert not f.success and "not at rest" in f.message
