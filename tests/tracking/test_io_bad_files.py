@@ -189,7 +189,6 @@ def test_sidecar_with_invalid_json(tiff: Path) -> None:
         ({"fps": -4000}, "fps must be > 0"),
         ({"fps": "4000"}, "fps must be a number"),
         ({"fps": True}, "fps must be a number"),
-        ({"fps": None}, "fps must be a number"),
         ({"fps": 4000, "mm_per_px": "0.02 mm"}, "mm_per_px must be a number"),
         ({"fps": 4000, "layer_thickness_mm": [0.2]}, "layer_thickness_mm must be a number"),
         ({"fps": 4000, "viscosity_mPas": -1}, "viscosity_mPas must be >= 0"),

@@ -107,3 +107,17 @@ def test_metadata_is_read_only(mraw: Path) -> None:
     rec = open_recording(mraw)
     with pytest.raises(TypeError):
         rec.metadata["fps"] = MetaValue(1.0, "cli")  # type: ignore[index]
+
+
+def test_null_in_a_sidecar_falls_through(mraw: Path) -> None:
+    write_json(mraw.parent / "experiment.json", {"mm_per_px": 0.03})
+    write_json(mraw.with_suffix(".json"), {"fps": None, "mm_per_px": None, "condition": "A"})
+    rec = open_recording(mraw)
+    assert (rec.fps_source, rec.metadata["mm_per_px"].source) == ("header", "experiment")
+
+
+def test_cih_without_its_mraw(tmp_path: Path) -> None:
+    write_mraw(tmp_path / "rec", make_frames(2, SHAPE, bits=8), 2, SHAPE, 8, header="cih")
+    (tmp_path / "rec.mraw").unlink()
+    with pytest.raises(RecordingError, match=r"rec\.cih: no frame file rec\.mraw beside the header"):
+        open_recording(tmp_path / "rec.cih")

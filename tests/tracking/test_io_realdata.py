@@ -87,3 +87,15 @@ def test_mp4_playback_fps_refused_then_given(realdata: Path, name: str, n_frames
     capture.release()
     for index in wanted:
         np.testing.assert_array_equal(src[index], sequential[index])
+
+
+def test_find_recordings_in_the_licensed_sets(realdata: Path) -> None:
+    from tracking.io import find_recordings
+
+    folders = [realdata / name for name in
+               ("pymraw-ball-30kfps", "pims-cine-coalescence-9kfps", "harris-lowwe-drop-rebound")]
+    found = find_recordings(folders)
+    assert [p.name for p in found] == [
+        "ball_12bit.mraw", "cine_781.cine",
+        "Movie1_drop_generation_pinchoff.mp4", "Movie6_rebound_oil_coated_slide.mp4",
+    ]

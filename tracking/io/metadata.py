@@ -120,7 +120,7 @@ def read_json_metadata(path: Path) -> dict[str, Any]:
     Returns
     -------
     dict
-        Validated key -> value.
+        Validated key -> value; keys whose value is ``null`` are left out.
 
     Raises
     ------
@@ -139,7 +139,8 @@ def read_json_metadata(path: Path) -> dict[str, Any]:
         ) from exc
     if not isinstance(data, dict):
         raise RecordingError(path, f"must hold a JSON object of metadata keys, got {type(data).__name__}")
-    return {key: validate_value(key, value, path) for key, value in data.items()}
+    # null means "not known here": the key falls through to the next source
+    return {key: validate_value(key, value, path) for key, value in data.items() if value is not None}
 
 
 def sidecar_path(recording: Path) -> Path:
