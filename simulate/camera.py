@@ -47,10 +47,11 @@ __all__ = [
     "write_drop",
 ]
 
-#: summary keys written to ``<stem>.truth.json`` (docs/CONTRACTS.md section 3)
+#: summary keys written to ``<stem>.truth.json`` (docs/CONTRACTS.md section 3, plus the tilt;
+#: surface and wall rows are those of the lines at the image's centre column)
 SUMMARY_KEYS = ("fps", "mm_per_px", "radius_px", "surface_row_px", "wall_row_px", "t_surface_s",
                 "t_wall_s", "t_rupture_s", "v_impact_m_s", "v_rebound_m_s", "e_n", "stuck",
-                "rupture_height_m", "layer_thickness_m", "viscosity_pa_s", "seed")
+                "rupture_height_m", "layer_thickness_m", "viscosity_pa_s", "seed", "tilt_rad")
 
 
 def condition_label(params: ImpactParams) -> str:
@@ -109,19 +110,21 @@ def draw_scatter(params: ImpactParams, scatter: DropScatter,
     scatter : DropScatter
         Standard deviations of the scatter.
     rng : numpy.random.Generator
-        Source of the draws (always six draws, so drop k of a seed is reproducible).
+        Source of the draws (always seven draws, so drop k of a seed is reproducible).
 
     Returns
     -------
     ScatteredDrop
         True parameters of the drop (impact speed, film thickness, damping alpha_d or the
-        dry restitution it is derived from, rupture height or withdrawal constant) and its
-        horizontal offset and velocity.
+        dry restitution it is derived from, rupture height or withdrawal constant, granule
+        diameter) and its horizontal offset and velocity.
     """
-    z = rng.standard_normal(6)
+    z = rng.standard_normal(7)
     changes: dict[str, Any] = {
         "impact_velocity_m_s": max(params.impact_velocity_m_s
                                    + scatter.impact_velocity_m_s * z[0], 0.05),
+        "granule_diameter_m": max(params.granule.diameter_m
+                                  + scatter.granule_diameter_m * z[6], 0.1e-3),
     }
     if not params.layer.dry:
         changes["layer_thickness_m"] = max(params.layer.thickness_m

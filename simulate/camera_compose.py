@@ -28,9 +28,11 @@ from simulate.camera_render import Instants, SceneGeometry, SceneRenderer
 from simulate.camera_settings import CameraSettings
 from simulate.camera_timeline import DropTimeline, ImpactMotion
 
-#: per-frame ground-truth columns (docs/CONTRACTS.md section 3), then the centre in mm
+#: per-frame ground-truth columns (docs/CONTRACTS.md section 3), then the centre in mm, the
+#: centre averaged over the exposure and the length of its path during the exposure
 TRUTH_COLUMNS = ("frame", "t_s", "row_px", "col_px", "radius_px", "x_m", "v_m_s", "phase",
-                 "bridge", "neck_px", "neck_row_px", "row_mm", "col_mm")
+                 "bridge", "neck_px", "neck_row_px", "row_mm", "col_mm", "row_mean_px",
+                 "col_mean_px", "blur_px")
 
 
 @dataclass(frozen=True)
@@ -82,11 +84,17 @@ class RenderedDrop:
         One row per frame, columns :data:`TRUTH_COLUMNS`: ``t_s`` (s), centre ``row_px``,
         ``col_px`` at mid-exposure, ``radius_px``, ``x_m`` (paper displacement, m, down),
         ``v_m_s`` (downward velocity), ``phase``, ``bridge`` (bool), ``neck_px`` (full neck
-        width, NaN without bridge), ``neck_row_px``, centre ``row_mm``, ``col_mm``.
+        width, NaN without bridge), ``neck_row_px``, centre ``row_mm``, ``col_mm``;
+        ``row_mean_px``, ``col_mean_px``: the centre averaged over the exposure (what the
+        motion-blurred silhouette is centred on; it differs from the mid-exposure centre when
+        the motion is not uniform, e.g. in a frame whose exposure spans the wall contact),
+        ``blur_px``: length of the centre's path during the exposure.
     summary : dict
         Scalars of the drop (times from frame 0, NaN if n/a): ``fps, mm_per_px, radius_px,
         surface_row_px, wall_row_px, t_surface_s, t_wall_s, t_rupture_s, v_impact_m_s,
-        v_rebound_m_s, e_n, stuck, rupture_height_m, layer_thickness_m, viscosity_pa_s, seed``.
+        v_rebound_m_s, e_n, stuck, rupture_height_m, layer_thickness_m, viscosity_pa_s, seed,
+        tilt_rad``; the surface and wall rows are those of the (tilted) lines at the centre
+        column. :func:`render_motion` fills the geometric ones, ``render_drop`` the rest.
     sidecar : dict
         Metadata keys of docs/CONTRACTS.md section 2 as a lab would write them.
     camera : CameraSettings
@@ -202,6 +210,13 @@ def _frame_count(timeline: DropTimeline, composer: _Composer, t0: float,
 MAX_EXPOSURE_INSTANTS = 64
 
 
+def _path_px(composer: _Composer, t_mid: float, camera: CameraSettings) -> float:
+    """Length (px) of the granule centre's path during the exposure, probed at 9 instants."""
+    probes = t_mid + np.linspace(-0.5, 0.5, 9) * camera.exposure_s
+    x, _ = composer.timeline.state(probes)
+    return float(np.sum(np.hypot(np.diff(composer.row_of(x)), np.diff(composer.col_of(probes)))))
+
+
 def _exposure_offsets(composer: _Composer, t_mid: float, camera: CameraSettings) -> np.ndarray:
     """Instants (s, relative to mid-exposure) spread evenly over the exposure.
 
@@ -209,9 +224,7 @@ def _exposure_offsets(composer: _Composer, t_mid: float, camera: CameraSettings)
     path is probed at 9 instants, so a bounce inside the exposure counts); a granule at rest
     is exposed at one instant.
     """
-    probes = t_mid + np.linspace(-0.5, 0.5, 9) * camera.exposure_s
-    x, _ = composer.timeline.state(probes)
-    move = float(np.sum(np.hypot(np.diff(composer.row_of(x)), np.diff(composer.col_of(probes)))))
+    move = _path_px(composer, t_mid, camera)
     n = min(max(math.ceil(move / camera.blur_step_px), 1), MAX_EXPOSURE_INSTANTS)
     return ((np.arange(n) + 0.5) / n - 0.5) * camera.exposure_s
 
@@ -245,7 +258,8 @@ def render_motion(motion: ImpactMotion, spec: DropSpec, camera: CameraSettings =
     radius_px = spec.radius_m / camera.m_per_px
     wall_row = camera.wall_row_px
     geometry = SceneGeometry(radius_px=radius_px, wall_row_px=wall_row,
-                             surface_row_px=wall_row - spec.layer_thickness_m / camera.m_per_px)
+                             surface_row_px=wall_row - spec.layer_thickness_m / camera.m_per_px,
+                             shape_phase_rad=tuple(rng.uniform(0.0, 2 * math.pi, 2)))
     timeline = DropTimeline(motion=motion, v_impact_m_s=spec.v_impact_m_s,
                             gravity_m_s2=spec.gravity_m_s2)
     renderer = SceneRenderer(camera, geometry, rig_seed)
@@ -278,13 +292,43 @@ def _same_instants(a: Instants, b: Instants) -> bool:
                for f in dataclasses.fields(Instants))
 
 
+def scene_to_image(camera: CameraSettings, row: np.ndarray, col: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Scene (wall horizontal) to image pixel coordinates: rotation by the camera's tilt.
+
+    The rotation is about the frame centre; a line of constant scene row appears with
+    slope d row / d col = tan(tilt).
+    """
+    if camera.tilt_rad == 0:
+        return np.asarray(row, dtype=float), np.asarray(col, dtype=float)
+    r0, c0 = (camera.rows - 1) / 2.0, (camera.cols - 1) / 2.0
+    cos, sin = math.cos(camera.tilt_rad), math.sin(camera.tilt_rad)
+    d_row, d_col = np.asarray(row) - r0, np.asarray(col) - c0
+    return r0 + d_row * cos + d_col * sin, c0 - d_row * sin + d_col * cos
+
+
+def line_row_at_centre(camera: CameraSettings, scene_row: float) -> float:
+    """Image row, at the centre column, of the line that is the scene row ``scene_row``."""
+    r0 = (camera.rows - 1) / 2.0
+    return r0 + (scene_row - r0) / math.cos(camera.tilt_rad)
+
+
 def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float, n_frames: int,
                  camera: CameraSettings) -> pd.DataFrame:
     t_sim = t0 + np.arange(n_frames) / camera.fps
     x, v = timeline.state(t_sim)
     s = composer.instants(t_sim)
-    row, col = composer.row_of(x), composer.col_of(t_sim)
+    row, col = scene_to_image(camera, composer.row_of(x), composer.col_of(t_sim))
     bridge = np.isfinite(s.neck_px)
+    neck_row, _ = scene_to_image(camera, composer.g.surface_row_px - s.neck_height_px, s.col_px)
+    mean_row, mean_col, blur = np.empty(n_frames), np.empty(n_frames), np.empty(n_frames)
+    for i, t_mid in enumerate(t_sim):
+        t_exposure = t_mid + _exposure_offsets(composer, t_mid, camera)
+        x_exposure, _ = timeline.state(t_exposure)
+        rows_i, cols_i = scene_to_image(camera, composer.row_of(x_exposure),
+                                        composer.col_of(t_exposure))
+        mean_row[i], mean_col[i] = rows_i.mean(), cols_i.mean()
+        blur[i] = _path_px(composer, t_mid, camera)
     return pd.DataFrame({
         "frame": np.arange(n_frames),
         "t_s": np.arange(n_frames) / camera.fps,
@@ -296,9 +340,12 @@ def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float, n_frame
         "phase": timeline.phase(t_sim).astype(str),
         "bridge": bridge,
         "neck_px": np.where(bridge, 2.0 * s.neck_px, np.nan),
-        "neck_row_px": np.where(bridge, composer.g.surface_row_px - s.neck_height_px, np.nan),
+        "neck_row_px": np.where(bridge, neck_row, np.nan),
         "row_mm": row * camera.mm_per_px,
         "col_mm": col * camera.mm_per_px,
+        "row_mean_px": mean_row,
+        "col_mean_px": mean_col,
+        "blur_px": blur,
     }, columns=list(TRUTH_COLUMNS))
 
 
@@ -312,10 +359,11 @@ def _summary(motion: ImpactMotion, geometry: SceneGeometry, camera: CameraSettin
         "fps": camera.fps,
         "mm_per_px": camera.mm_per_px,
         "radius_px": geometry.radius_px,
-        "surface_row_px": geometry.surface_row_px,
-        "wall_row_px": geometry.wall_row_px,
+        "surface_row_px": line_row_at_centre(camera, geometry.surface_row_px),
+        "wall_row_px": line_row_at_centre(camera, geometry.wall_row_px),
         "t_surface_s": recorded(0.0),
         "t_wall_s": recorded(t_wall),
         "t_rupture_s": recorded(motion.t_rupture_s),
         "seed": seed,
+        "tilt_rad": camera.tilt_rad,
     }

@@ -60,11 +60,22 @@ class Instants:
 
 @dataclass(frozen=True)
 class SceneGeometry:
-    """Fixed geometry of one drop's scene in pixels."""
+    """Fixed geometry of one drop's scene in pixels (scene axes: the wall is horizontal).
+
+    Attributes
+    ----------
+    radius_px : float
+        Mean granule radius.
+    surface_row_px, wall_row_px : float
+        Rows of the flat film surface and of the wall top.
+    shape_phase_rad : tuple of float
+        Orientations of the granule's 2- and 3-lobed shape deviations (it does not spin).
+    """
 
     radius_px: float
     surface_row_px: float
     wall_row_px: float
+    shape_phase_rad: tuple[float, float] = (0.0, 0.0)
 
     @property
     def wet(self) -> bool:
@@ -82,6 +93,29 @@ def disc_coverage(rows: np.ndarray, cols: np.ndarray, row: float, col: float,
     """Anti-aliased coverage of a disc and the distance of each pixel centre from its centre."""
     distance = np.hypot(rows - row, cols - col)
     return np.clip(radius + 0.5 - distance, 0.0, 1.0), distance
+
+
+def lobed_coverage(rows: np.ndarray, cols: np.ndarray, row: float, col: float, radius: float,
+                   asphericity: float, phases: tuple[float, float]
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Coverage of a slightly non-round granule and the relative radius u = distance / edge.
+
+    The edge is r(θ) = R (1 + a cos 2(θ - φ2) + a/2 cos 3(θ - φ3)) about a point shifted by
+    -(R a^2 / 2) (cos ψ, sin ψ), ψ = 3 φ3 - 2 φ2 (θ from the +col axis toward +row): the two
+    lobes together move the area centroid by exactly that to second order, so the centroid
+    is at (row, col) to third order (< 0.005 px for a <= 0.05 at R = 35 px).
+    """
+    if asphericity == 0:
+        distance = np.hypot(rows - row, cols - col)
+        return np.clip(radius + 0.5 - distance, 0.0, 1.0), distance / radius
+    psi = 3 * phases[1] - 2 * phases[0]
+    shift = 0.5 * radius * asphericity**2
+    d_row, d_col = rows - (row - shift * math.sin(psi)), cols - (col - shift * math.cos(psi))
+    distance = np.hypot(d_row, d_col)
+    z = (d_col + 1j * d_row) / np.maximum(distance, 1e-12)
+    edge = radius * (1.0 + asphericity * (z**2 * np.exp(-2j * phases[0])).real
+                     + 0.5 * asphericity * (z**3 * np.exp(-3j * phases[1])).real)
+    return np.clip(edge + 0.5 - distance, 0.0, 1.0), distance / edge
 
 
 class SceneRenderer:
@@ -106,6 +140,9 @@ class SceneRenderer:
         self._rows, self._cols = rows, cols
         rng = np.random.default_rng(rig_seed)
         self.illumination = self._illumination(rows, cols)
+        if camera.pixel_gain_sd > 0:  # fixed-pattern (PRNU) gain of the sensor's pixels
+            gain = 1.0 + camera.pixel_gain_sd * rng.standard_normal((camera.rows, camera.cols))
+            self.illumination = (self.illumination * gain).astype(np.float32)
         self._wall_factor = self._wall(rows, cols, rng)
         self._dust = self._dust_specks(rows, cols, rng)
         flat_film = self._film_factor(rows, np.zeros_like(cols))
@@ -179,7 +216,20 @@ class SceneRenderer:
                 mean += self._instant(instants, k, rows, cols, static, flat_film)
             blurred = self._blur(mean / n)
             frame[b0:b1, d0:d1] = blurred[b0 - r0 : b1 - r0, d0 - c0 : d1 - c0]
+        if c.tilt_rad != 0:
+            frame = cv2.warpAffine(frame, self._tilt_matrix, (c.cols, c.rows),
+                                   flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                   borderMode=cv2.BORDER_REPLICATE)
         return frame
+
+    @property
+    def _tilt_matrix(self) -> np.ndarray:
+        """Affine map from image (x = col, y = row) to scene coordinates (OpenCV order)."""
+        c = self.camera
+        centre = np.array([(c.cols - 1) / 2.0, (c.rows - 1) / 2.0])
+        cos, sin = math.cos(c.tilt_rad), math.sin(c.tilt_rad)
+        rotation = np.array([[cos, sin], [-sin, cos]])  # image -> scene: rotate by -tilt
+        return np.hstack([rotation, (centre - rotation @ centre)[:, None]])
 
     def _object_boxes(self, s: Instants) -> list[tuple[tuple[int, int], tuple[int, int]]]:
         """Boxes (rows, cols as [start, stop)) outside which the frame equals the static scene.
@@ -237,15 +287,15 @@ class SceneRenderer:
             rest = rest * self._liquid(s, k, rows, cols)
         mirror_row = 2 * g.surface_row_px - row
         if c.mirror_strength > 0 and mirror_row - R - 1 < rows[-1, 0] and rows[-1, 0] > g.surface_row_px:
-            mirror, _ = disc_coverage(rows, cols, mirror_row, col, R)
+            mirror, _ = lobed_coverage(-rows, cols, -mirror_row, col, R, c.asphericity,
+                                       g.shape_phase_rad)
             below = np.clip(rows - g.surface_row_px + 0.5, 0.0, 1.0)
             rest = rest * (1.0 - c.mirror_strength * mirror * below)
-        alpha, distance = disc_coverage(rows, cols, row, col, R)
-        outer = np.minimum(distance / R, 1.0) ** 6  # light refracted round the limb
+        alpha, u = lobed_coverage(rows, cols, row, col, R, c.asphericity, g.shape_phase_rad)
+        outer = np.minimum(u, 1.0) ** 6  # light refracted round the limb
         granule = c.granule_transmission * (1.0 + c.limb_glow * outer)
         if c.specular_core > 0:
-            granule = granule + c.specular_core * np.exp(
-                -0.5 * (distance / (c.specular_core_radius * R)) ** 2)
+            granule = granule + c.specular_core * np.exp(-0.5 * (u / c.specular_core_radius) ** 2)
         return alpha * granule + (1.0 - alpha) * rest
 
     def _meniscus(self, s: Instants, k: int, cols: np.ndarray) -> np.ndarray | None:

@@ -35,6 +35,9 @@ class CameraSettings:
         ``rows - wall_band_px`` (a fractional value puts the edge between pixel centres).
     col_centre_px : float
         Column of the granule centre at the surface contact (before horizontal scatter).
+    tilt_rad : float
+        Roll of the camera: the wall appears as a line whose row grows by tan(tilt) per
+        column (the scene is rotated about the frame centre; truth is in image axes).
     approach_frames : int
         Frames recorded before the granule reaches the film surface (free fall, for the
         approach fit); the contact falls at a random instant after the last of them. The
@@ -69,6 +72,8 @@ class CameraSettings:
         Relative amplitude of the lamp flicker (sinusoidal at ``flicker_hz``, random phase).
     flicker_hz : float
         Flicker frequency; a lamp on 50 Hz mains flickers at 100 Hz.
+    pixel_gain_sd : float
+        Relative standard deviation of the pixels' fixed gain pattern (PRNU).
     dust_specks : int
         Number of dark, slightly blurred specks fixed on the optics.
     noise : bool
@@ -88,6 +93,10 @@ class CameraSettings:
         real sphere's core saturates the sensor.
     specular_core_radius : float
         Gaussian radius of the core as a fraction of the granule radius.
+    asphericity : float
+        Relative amplitude of the granule's 2-lobed deviation from a circle (a 3-lobed one
+        of half this amplitude comes with it), random orientation per drop: real granules
+        are not perfectly round.
     film_transmission : float
         Brightness of the liquid layer band seen edge-on.
     wall_transmission : float
@@ -122,6 +131,7 @@ class CameraSettings:
     mm_per_px: float = 0.025
     wall_band_px: float = 32.0
     col_centre_px: float = 127.3
+    tilt_rad: float = 0.0
     approach_frames: int = 15
     max_frames: int = 150
     exposure_s: float = 50e-6
@@ -135,10 +145,12 @@ class CameraSettings:
     read_noise_e: float = 25.0
     flicker_amplitude: float = 0.01
     flicker_hz: float = 100.0
+    pixel_gain_sd: float = 0.004
     dust_specks: int = 6
     noise: bool = True
     granule_transmission: float = 0.09
     limb_glow: float = 1.5
+    asphericity: float = 0.01
     specular_core: float = 0.9
     specular_core_radius: float = 0.15
     film_transmission: float = 0.55
@@ -179,7 +191,12 @@ class CameraSettings:
                       "flicker_amplitude", "mirror_strength", "wall_texture"):
             value = getattr(self, field)
             _require(0 <= value <= 1, name, field, value, "must be in [0, 1]")
+        _require(abs(self.tilt_rad) <= 0.1, name, "tilt_rad", self.tilt_rad,
+                 "must be within +-0.1 rad (a camera roll of a few degrees at most)")
+        _require(0 <= self.asphericity <= 0.05, name, "asphericity", self.asphericity,
+                 "must be in [0, 0.05]")
         for field in ("blur_sigma_px", "read_noise_e", "specular_core", "limb_glow",
+                      "pixel_gain_sd",
                       "liquid_lens_core",
                       "meniscus_height", "satellite_fraction"):
             value = getattr(self, field)
@@ -230,6 +247,9 @@ class DropScatter:
     alpha_d : float
         Relative standard deviation of the contact damping coefficient alpha_d, the model
         parameter whose scatter gives the scatter of the dry e_n (paper: 0.735 +- 0.018).
+    granule_diameter_m : float
+        Standard deviation of the granule diameter in metres (Table 1: 1.75 +- 0.05 mm);
+        the sidecar keeps the nominal diameter.
     rupture_height : float
         Relative standard deviation of the bridge's rupture height (rupture rule "given")
         or of the withdrawal constant (rule "film_withdrawal"); for the fixed-volume rules
@@ -242,6 +262,7 @@ class DropScatter:
     layer_thickness_m: float = 5e-6
     alpha_d: float = 0.08
     rupture_height: float = 0.1
+    granule_diameter_m: float = 0.03e-3
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):

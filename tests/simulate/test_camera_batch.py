@@ -85,3 +85,13 @@ def test_render_command_writes_a_batch_and_rejects_bad_options(tmp_path: Path) -
                                     "--drops", "1", "--no-progress"])
     assert too_fast.exit_code == 1 and "approach frames" in too_fast.output
     assert too_fast.exception is None or isinstance(too_fast.exception, SystemExit)
+
+
+def test_granule_diameter_scatters_but_the_sidecar_keeps_the_nominal() -> None:
+    draws = [draw_scatter(WET, DropScatter(), np.random.default_rng(k)) for k in range(200)]
+    diameters = np.array([d.params.granule.diameter_m for d in draws])
+    # 200 draws: sample sd within 15 % of the set 0.03 mm (3 sigma)
+    assert diameters.std() == pytest.approx(0.03e-3, rel=0.15)
+    drop = render_drop(draws[0].params, NARROW.replace(max_frames=20), seed=0, nominal=WET)
+    assert drop.summary["radius_px"] == pytest.approx(draws[0].params.granule.radius_m / 25e-6)
+    assert drop.sidecar["granule_diameter_mm"] == 1.75

@@ -17,7 +17,8 @@ from simulate.camera_settings import CameraSettings
 from camera_motions import KinkedMotion
 
 CLEAN = CameraSettings(noise=False, dust_specks=0, specular_core=0.0, mirror_strength=0.0,
-                       limb_glow=0.0, gradient=0.0, vignetting=0.0, wall_texture=0.0)
+                       limb_glow=0.0, asphericity=0.0, pixel_gain_sd=0.0, gradient=0.0,
+                       vignetting=0.0, wall_texture=0.0)
 
 
 def _instants(row: float, col: float, n: int = 1, **liquid: float) -> Instants:
@@ -45,6 +46,24 @@ def test_dark_centroid_is_the_true_centre(row: float, col: float) -> None:
     # so its darkness centroid is unbiased up to the discretisation of the curved edge.
     assert np.sum(rows * dark) / dark.sum() == pytest.approx(row, abs=0.005)
     assert np.sum(cols * dark) / dark.sum() == pytest.approx(col, abs=0.005)
+
+
+@pytest.mark.parametrize("asphericity, phases", [(0.02, (1.0, 2.0)), (0.05, (0.3, 2.5))])
+def test_a_lobed_granule_keeps_its_centroid_on_the_truth(asphericity: float,
+                                                         phases: tuple[float, float]) -> None:
+    camera = CLEAN.replace(asphericity=asphericity)
+    geometry = SceneGeometry(radius_px=35.0, surface_row_px=460.0, wall_row_px=471.5,
+                             shape_phase_rad=phases)
+    renderer = SceneRenderer(camera, geometry, rig_seed=0)
+    dark = _darkness(renderer, _instants(150.25, 100.4))
+    rows, cols = np.indices(dark.shape)
+    # 0.008 px: third-order shape terms (< 0.005 px at a = 0.05) plus the 0.003 px edge
+    # discretisation; without the centroid correction the error would be 0.044 px at a = 0.05
+    assert np.sum(rows * dark) / dark.sum() == pytest.approx(150.25, abs=0.008)
+    assert np.sum(cols * dark) / dark.sum() == pytest.approx(100.4, abs=0.008)
+    # and the shape really is lobed: the silhouette is wider one way than the other
+    widths = [(dark[150] > 0.5 * dark.max()).sum(), (dark[:, 100] > 0.5 * dark.max()).sum()]
+    assert abs(widths[0] - widths[1]) >= 1
 
 
 @pytest.mark.parametrize("radius", [20.0, 35.3])
@@ -111,3 +130,58 @@ def test_motion_blur_is_centred_on_mid_exposure() -> None:
         # 0.02 px: 8-bit rounding of a noise-free image; the blur itself is symmetric
         # about mid-exposure (gravity changes the speed by 1e-5 within one exposure).
         assert np.sum(rows * dark) / dark.sum() == pytest.approx(truth.row_px, abs=0.02)
+
+
+def test_a_tilted_camera_tilts_the_wall_and_rotates_the_truth() -> None:
+    tilt = 0.02
+    camera = CLEAN.replace(tilt_rad=tilt, max_frames=20)
+    motion = KinkedMotion(h=0.0)
+    drop = render_motion(motion, DropSpec(radius_m=0.875e-3, layer_thickness_m=0.0,
+                                          v_impact_m_s=motion.v), camera, seed=1)
+    frame = drop.frames[0].astype(np.float64)
+    # wall edge per column: half level between background and wall, linear interpolation
+    level = 0.5 * (frame[400, 10] + frame[-3, 10])
+    edge = []
+    for col in range(20, camera.cols - 20):
+        line = frame[:, col]
+        i = np.flatnonzero((line[:-1] >= level) & (line[1:] < level))[-1]
+        edge.append(i + (line[i] - level) / (line[i] - line[i + 1]))
+    cols = np.arange(20, camera.cols - 20)
+    slope, intercept = np.polyfit(cols, edge, 1)
+    centre = (camera.cols - 1) / 2
+    # 2e-4 (slope) and 0.05 px (row): half-level edge of an 8-bit, noise-free image
+    assert slope == pytest.approx(np.tan(tilt), abs=2e-4)
+    assert slope * centre + intercept == pytest.approx(drop.summary["wall_row_px"], abs=0.05)
+    renderer = SceneRenderer(camera, SceneGeometry(35.0, camera.wall_row_px, camera.wall_row_px),
+                             rig_seed=0)
+    empty = renderer.expose(renderer.transmission(_instants(-500.0, -500.0)), 0.0, 0.0,
+                            np.random.default_rng(0)).astype(np.float64)
+    dark = empty - frame
+    dark[int(drop.summary["wall_row_px"]) - 30:] = 0  # the granule only
+    rows, cols = np.indices(dark.shape)
+    truth = drop.truth.iloc[0]
+    # 0.03 px: bilinear resampling of the rotation plus 8-bit rounding
+    assert np.sum(rows * dark) / dark.sum() == pytest.approx(truth.row_px, abs=0.03)
+    assert np.sum(cols * dark) / dark.sum() == pytest.approx(truth.col_px, abs=0.03)
+    assert truth.col_px != pytest.approx(camera.col_centre_px, abs=1.0)  # rotated, not raw
+
+
+def test_exposure_mean_centre_is_what_a_bounce_frame_shows() -> None:
+    """A frame whose exposure spans the wall contact is centred on the exposure mean."""
+    camera = CLEAN.replace(exposure_s=200e-6, max_frames=30)
+    motion = KinkedMotion(h=0.0, e=0.7)
+    drop = render_motion(motion, DropSpec(radius_m=0.875e-3, layer_thickness_m=0.0,
+                                          v_impact_m_s=motion.v), camera, seed=2)
+    truth = drop.truth
+    i = int(np.argmin(np.abs(truth.t_s - drop.summary["t_wall_s"])))
+    frame = truth.iloc[i]
+    assert frame.row_px - frame.row_mean_px > 1.0  # the bounce pulls the mean upward
+    assert frame.blur_px > 10.0
+    renderer = SceneRenderer(camera, SceneGeometry(35.0, camera.wall_row_px, camera.wall_row_px),
+                             rig_seed=0)
+    empty = renderer.expose(renderer.static_blurred, 0.0, 0.0, np.random.default_rng(0))
+    dark = empty.astype(np.float64) - drop.frames[i]
+    dark[int(camera.wall_row_px) - 1:] = 0  # the granule, not its touch on the wall edge
+    rows, _ = np.indices(dark.shape)
+    # 0.05 px: 8-bit rounding of a 20 px smear; the mid-exposure truth is > 1 px away
+    assert np.sum(rows * dark) / dark.sum() == pytest.approx(frame.row_mean_px, abs=0.05)
