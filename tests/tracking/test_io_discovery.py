@@ -67,3 +67,9 @@ def test_nothing_found(tmp_path: Path) -> None:
 def test_missing_path(tmp_path: Path) -> None:
     with pytest.raises(RecordingError, match="no such file or folder"):
         find_recordings([tmp_path / "absent"])
+
+
+def test_damaged_first_image_keeps_the_folder_one_recording(tmp_path: Path) -> None:
+    folder = write_image_folder(tmp_path / "drop", make_frames(3, SHAPE), ".tif")
+    (folder / "img_0.tif").write_bytes(b"")
+    assert find_recordings([tmp_path]) == [folder]

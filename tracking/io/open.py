@@ -152,8 +152,11 @@ def is_image_folder(folder: Path) -> bool:
         return False
     if images[0].suffix.lower() == ".png":
         return True
-    with open_tiff(images[0]) as tif:
-        return len(tif.pages) == 1
+    try:
+        with open_tiff(images[0]) as tif:
+            return len(tif.pages) == 1
+    except RecordingError:  # a damaged first image: one recording that fails when read
+        return True
 
 
 def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
