@@ -55,7 +55,8 @@ def unpack_12bit_reference(packed: np.ndarray) -> np.ndarray:
 
 
 def cihx_text(n: int, shape: tuple[int, int], storage_bits: int, effective_bits: int,
-              record_rate: float | str = 4000, skip: int = 1, shutter_ns: int = 20000) -> bytes:
+              record_rate: float | str = 4000, skip: int = 1, shutter_ns: int = 20000,
+              side: str = "Lower") -> bytes:
     """A ``.cihx`` header laid out like the real FASTCAM one (preamble + XML)."""
     rows, cols = shape
     xml = f"""<cih>
@@ -65,7 +66,7 @@ def cihx_text(n: int, shape: tuple[int, int], storage_bits: int, effective_bits:
     <imageDataInfo>
         <resolution><width>{cols}</width><height>{rows}</height></resolution>
         <colorInfo><type>Raw</type><bit>{storage_bits}</bit></colorInfo>
-        <effectiveBit><depth>{effective_bits}</depth><side>Lower</side></effectiveBit>
+        <effectiveBit><depth>{effective_bits}</depth><side>{side}</side></effectiveBit>
     </imageDataInfo>
     <frameInfo><recordedFrame>{n}</recordedFrame><totalFrame>{n}</totalFrame>
         <startFrame>0</startFrame><skipFrame>{skip}</skipFrame></frameInfo>
@@ -80,7 +81,7 @@ def cihx_text(n: int, shape: tuple[int, int], storage_bits: int, effective_bits:
 
 def write_mraw(stem: Path, frames: Iterable[np.ndarray], n: int, shape: tuple[int, int],
                storage_bits: int, effective_bits: int | None = None, header: str = "cihx",
-               record_rate: float = 4000, skip: int = 1) -> Path:
+               record_rate: float = 4000, skip: int = 1, side: str = "Lower") -> Path:
     """``<stem>.mraw`` + ``<stem>.cihx`` (or ``.cih``) from an iterable of frames (streamed)."""
     effective_bits = effective_bits or storage_bits
     mraw = stem.with_suffix(".mraw")
@@ -92,7 +93,7 @@ def write_mraw(stem: Path, frames: Iterable[np.ndarray], n: int, shape: tuple[in
                 out.write(frame.astype("<u2" if storage_bits == 16 else "u1").tobytes())
     if header == "cihx":
         stem.with_suffix(".cihx").write_bytes(
-            cihx_text(n, shape, storage_bits, effective_bits, record_rate, skip)
+            cihx_text(n, shape, storage_bits, effective_bits, record_rate, skip, side=side)
         )
     else:
         lines = [
@@ -101,24 +102,27 @@ def write_mraw(stem: Path, frames: Iterable[np.ndarray], n: int, shape: tuple[in
             f"Total Frame : {n}", "Start Frame : 0", f"Save Step : {skip}",
             f"Image Width : {shape[1]}", f"Image Height : {shape[0]}", "Color Type : Mono",
             f"Color Bit : {storage_bits}", "File Format : MRaw",
-            f"EffectiveBit Depth : {effective_bits}", "EffectiveBit Side : Lower", "", "END",
+            f"EffectiveBit Depth : {effective_bits}", f"EffectiveBit Side : {side}", "", "END",
         ]
         stem.with_suffix(".cih").write_text("\n".join(lines) + "\n")
     return mraw
 
 
 def write_cine(path: Path, frames: np.ndarray, header_fps: int, stamps_s: np.ndarray,
-               real_bpp: int = 12, shutter_ns: int = 10000) -> Path:
-    """An uncompressed monochrome Phantom CINE: rows stored bottom-up, 8-byte annotations."""
+               real_bpp: int = 12, shutter_ns: int = 10000, setup_length: int = 7240) -> Path:
+    """An uncompressed monochrome Phantom CINE: rows stored bottom-up, 8-byte annotations.
+
+    ``setup_length`` < 1572 writes an old-style SETUP holding only the 16-bit frame rate.
+    """
     n, rows, cols = frames.shape
     bit_count = 8 * frames.dtype.itemsize
-    setup_length = 7240
     setup = bytearray(setup_length)
     struct.pack_into("<H", setup, 0, min(header_fps, 65535))
     struct.pack_into("<H", setup, 142, setup_length)
-    struct.pack_into("<I", setup, 768, header_fps)
-    struct.pack_into("<I", setup, 896, real_bpp)
-    struct.pack_into("<I", setup, 1568, shutter_ns)
+    if setup_length >= 1572:
+        struct.pack_into("<I", setup, 768, header_fps)
+        struct.pack_into("<I", setup, 896, real_bpp)
+        struct.pack_into("<I", setup, 1568, shutter_ns)
     fixed = np.round(np.asarray(stamps_s) * 2**32).astype(np.uint64) + (1_700_000_000 << 32)
     tag = struct.pack("<IHH", 8 + 8 * n, 1002, 0) + fixed.astype("<u8").tobytes()
     off_bitmap, off_setup = 44, 84

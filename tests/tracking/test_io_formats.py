@@ -240,3 +240,21 @@ def test_contiguous_numbers_are_implicit(tmp_path: Path) -> None:
     rec = open_recording(write_image_folder(tmp_path / "rec", _frames(8)), fps=1000)
     assert rec.frames.frame_numbers is None
     np.testing.assert_allclose(rec.times_s, np.arange(N) / 1000)
+
+
+def test_mraw_effective_bits_in_the_high_end(tmp_path: Path) -> None:
+    """12 effective bits stored in the upper bits of 16: values span 16 bits, kept raw."""
+    frames = (make_frames(N, SHAPE, bits=12) << 4).astype(np.uint16)
+    path = write_mraw(tmp_path / "rec", frames, N, SHAPE, 16, 12, side="Higher")
+    source = open_frames(path)
+    assert source.bit_depth == 16
+    np.testing.assert_array_equal(source[3], frames[3])
+
+
+def test_old_cine_setup_gives_the_16_bit_frame_rate(tmp_path: Path) -> None:
+    frames = make_frames(N, SHAPE, bits=12)
+    path = write_cine(tmp_path / "old.cine", frames, 4000, np.arange(N) / 4000, setup_length=400)
+    rec = open_recording(path)
+    assert (rec.fps, rec.fps_source, rec.frames.bit_depth) == (4000, "header", 16)
+    assert "exposure_s" not in rec.metadata
+    np.testing.assert_array_equal(rec.frames[5], frames[5])
