@@ -87,3 +87,17 @@ def test_browser_check_detects_a_figure_that_does_not_render(tmp_path: Path, chr
     page.write_text(broken, encoding="utf-8")
     status = browser_render_status(chromium, page, tmp_path / "profile")
     assert status["images-total"] == "5" and status["images-ok"] == "4", status
+
+
+def test_report_command_writes_the_page_or_says_why_not(tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from restitution.cli import main
+
+    run_dir = make_results_folder(tmp_path / "res")
+    outcome = CliRunner().invoke(main, ["report", str(run_dir), "-o", str(tmp_path / "r.html"),
+                                        "--title", "Lab <run> 7"])
+    assert outcome.exit_code == 0, outcome.output
+    assert "<title>Lab &lt;run&gt; 7</title>" in (tmp_path / "r.html").read_text(encoding="utf-8")
+    outcome = CliRunner().invoke(main, ["report", str(tmp_path / "empty")])
+    assert outcome.exit_code == 1 and "does not exist" in outcome.output
