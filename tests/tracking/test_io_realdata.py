@@ -75,18 +75,20 @@ def test_mp4_playback_fps_refused_then_given(realdata: Path, name: str, n_frames
     assert (rec.fps, rec.fps_source) == (16000, "cli")
     src = rec.frames
     assert (len(src), src.shape, src.dtype, src.bit_depth) == (n_frames, shape, np.uint8, 8)
-    # random access (seeks) must give the frames a plain sequential decode gives
+    # in order (after the seek back that counting the frames made) and by random access
+    # (seeks), the frames must be those a plain sequential decode gives
     wanted = [n_frames - 1, 3, 200, 201, 150]
     capture = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0])
-    sequential = {}
-    for index in range(max(wanted) + 1):
-        ok, frame = capture.read()
+    kept = {}
+    for index, frame in enumerate(src):
+        ok, reference = capture.read()
         assert ok
+        np.testing.assert_array_equal(frame, reference)
         if index in wanted:
-            sequential[index] = frame
+            kept[index] = reference
     capture.release()
     for index in wanted:
-        np.testing.assert_array_equal(src[index], sequential[index])
+        np.testing.assert_array_equal(src[index], kept[index])
 
 
 def test_find_recordings_in_the_licensed_sets(realdata: Path) -> None:
