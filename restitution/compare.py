@@ -169,8 +169,8 @@ def measured_per_condition(drops: pd.DataFrame, columns: Sequence[str]) -> pd.Da
     -------
     pandas.DataFrame
         One row per condition: the condition columns, ``n_ok``, ``v_impact_m_s`` (mean over
-        the good drops, m/s), ``rupture_height_mm`` (mean over the drops that rebounded, mm;
-        NaN if none or not measured), ``rupture_height_mm_sem`` (its standard error, mm),
+        the good drops, m/s), ``rupture_height_mm`` (mean over the drops that rebounded with
+        a positive bridge height, mm; NaN if none, e.g. dry, or not measured), ``rupture_height_mm_sem`` (its standard error, mm),
         ``stuck_fraction``.
     """
     good = drops[drops["status"].astype(str) == "ok"].copy()
@@ -179,7 +179,9 @@ def measured_per_condition(drops: pd.DataFrame, columns: Sequence[str]) -> pd.Da
     good["stuck"] = good["stuck"].map(_as_bool)
     if "rupture_height_mm" not in good:
         good["rupture_height_mm"] = np.nan
-    good["rebound_height_mm"] = good["rupture_height_mm"].where(~good["stuck"])
+    # a bridge height exists only for drops that rebounded off a film (dry drops report 0)
+    good["rebound_height_mm"] = good["rupture_height_mm"].where(
+        ~good["stuck"] & (good["rupture_height_mm"] > 0))
     grouped = good.groupby(list(columns), dropna=False, sort=True)
     return grouped.agg(
         n_ok=("video", "size"),

@@ -84,9 +84,10 @@ def plot_e_n_vs_layer(table: pd.DataFrame, sweeps: pd.DataFrame, path: Path) -> 
         yerr = np.vstack([measured["e_n_mean"] - measured["e_n_ci_low"],
                           measured["e_n_ci_high"] - measured["e_n_mean"]])
         ax.errorbar(measured["layer_thickness_mm"] * 1e3, measured["e_n_mean"], yerr=yerr,
-                    fmt="o", color=color, capsize=3, label="measured mean, 95 % CI")
+                    fmt="o", color=color, capsize=3,
+                    label="measured mean, 95 % CI" if i == 0 else None)
         ax.plot(measured["layer_thickness_mm"] * 1e3, measured["e_n_sim"], "x", color=color,
-                label="simulated at the measured conditions")
+                ms=8, label="simulated at the measured conditions" if i == 0 else None)
     dry = table[table["layer_thickness_mm"] == 0]
     if len(dry):
         yerr = np.vstack([dry["e_n_mean"] - dry["e_n_ci_low"], dry["e_n_ci_high"] - dry["e_n_mean"]])
