@@ -112,10 +112,24 @@ def lobed_coverage(rows: np.ndarray, cols: np.ndarray, row: float, col: float, r
     shift = 0.5 * radius * asphericity**2
     d_row, d_col = rows - (row - shift * math.sin(psi)), cols - (col - shift * math.cos(psi))
     distance = np.hypot(d_row, d_col)
-    z = (d_col + 1j * d_row) / np.maximum(distance, 1e-12)
-    edge = radius * (1.0 + asphericity * (z**2 * np.exp(-2j * phases[0])).real
-                     + 0.5 * asphericity * (z**3 * np.exp(-3j * phases[1])).real)
+    cos = d_col / np.maximum(distance, 1e-12)
+    sin = d_row / np.maximum(distance, 1e-12)
+    cos2, sin2 = cos * cos - sin * sin, 2.0 * sin * cos
+    cos3, sin3 = cos * (4.0 * cos * cos - 3.0), sin * (3.0 - 4.0 * sin * sin)
+    lobe2 = cos2 * math.cos(2 * phases[0]) + sin2 * math.sin(2 * phases[0])
+    lobe3 = cos3 * math.cos(3 * phases[1]) + sin3 * math.sin(3 * phases[1])
+    edge = radius * (1.0 + asphericity * (lobe2 + 0.5 * lobe3))
     return np.clip(edge + 0.5 - distance, 0.0, 1.0), distance / edge
+
+
+def _window(rows: np.ndarray, cols: np.ndarray, row: float, col: float,
+            reach: float) -> tuple[slice, slice]:
+    """Index slices of a box's (consecutive) rows and cols within ``reach`` of (row, col)."""
+    r0, c0 = int(rows[0, 0]), int(cols[0, 0])
+    return (slice(min(max(int(math.floor(row - reach)) - r0, 0), rows.shape[0]),
+                  min(max(int(math.ceil(row + reach)) + 1 - r0, 0), rows.shape[0])),
+            slice(min(max(int(math.floor(col - reach)) - c0, 0), cols.shape[1]),
+                  min(max(int(math.ceil(col + reach)) + 1 - c0, 0), cols.shape[1])))
 
 
 class SceneRenderer:
@@ -285,18 +299,25 @@ class SceneRenderer:
             if elevation is not None:
                 rest = rest * (self._film_factor(rows, elevation) / flat_film)
             rest = rest * self._liquid(s, k, rows, cols)
+        reach = R * (1.0 + 1.5 * c.asphericity) + 2.0
         mirror_row = 2 * g.surface_row_px - row
-        if c.mirror_strength > 0 and mirror_row - R - 1 < rows[-1, 0] and rows[-1, 0] > g.surface_row_px:
-            mirror, _ = lobed_coverage(-rows, cols, -mirror_row, col, R, c.asphericity,
-                                       g.shape_phase_rad)
-            below = np.clip(rows - g.surface_row_px + 0.5, 0.0, 1.0)
-            rest = rest * (1.0 - c.mirror_strength * mirror * below)
-        alpha, u = lobed_coverage(rows, cols, row, col, R, c.asphericity, g.shape_phase_rad)
+        if c.mirror_strength > 0 and mirror_row - reach < rows[-1, 0] and rows[-1, 0] > g.surface_row_px:
+            rest = rest.copy()
+            window = _window(rows, cols, mirror_row, col, reach)
+            mirror, _ = lobed_coverage(-rows[window[0]], cols[:, window[1]], -mirror_row, col, R,
+                                       c.asphericity, g.shape_phase_rad)
+            below = np.clip(rows[window[0]] - g.surface_row_px + 0.5, 0.0, 1.0)
+            rest[window] *= 1.0 - c.mirror_strength * mirror * below
+        out = np.array(rest, dtype=np.float64, copy=True)
+        window = _window(rows, cols, row, col, reach)
+        alpha, u = lobed_coverage(rows[window[0]], cols[:, window[1]], row, col, R,
+                                  c.asphericity, g.shape_phase_rad)
         outer = np.minimum(u, 1.0) ** 6  # light refracted round the limb
         granule = c.granule_transmission * (1.0 + c.limb_glow * outer)
         if c.specular_core > 0:
             granule = granule + c.specular_core * np.exp(-0.5 * (u / c.specular_core_radius) ** 2)
-        return alpha * granule + (1.0 - alpha) * rest
+        out[window] = alpha * granule + (1.0 - alpha) * out[window]
+        return out
 
     def _meniscus(self, s: Instants, k: int, cols: np.ndarray) -> np.ndarray | None:
         """Raise of the film's top edge (px) along the columns, or None when flat."""
@@ -333,10 +354,14 @@ class SceneRenderer:
         top = self._top_radius(neck_px) if np.isfinite(neck_px) else self.camera.bridge_top_radius * R
         return bottom_height + R - math.sqrt(max(R**2 - top**2, 0.0))
 
-    def _liquid(self, s: Instants, k: int, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    def _liquid(self, s: Instants, k: int, rows: np.ndarray,
+                cols: np.ndarray) -> np.ndarray | float:
         """Transmission of the bridge, its remnants and the satellite droplet at instant k."""
         c, g = self.camera, self.geometry
         R = g.radius_px
+        if not (np.isfinite(s.neck_px[k]) or s.lower_remnant_px[k] > 0
+                or s.upper_remnant_px[k] > 0 or np.isfinite(s.satellite_row_px[k])):
+            return 1.0
         height = g.surface_row_px - rows  # (n_rows, 1), px above the flat surface
         axis = s.col_px[k]
         profile = None  # radius (px) of the axisymmetric liquid per row, 0 where none
@@ -368,9 +393,12 @@ class SceneRenderer:
         liquid_t = c.liquid_transmission + c.liquid_lens_core * lens
         factor = 1.0 - coverage * (1.0 - liquid_t)
         if np.isfinite(s.satellite_row_px[k]):
-            drop, _ = disc_coverage(rows, cols, s.satellite_row_px[k], s.satellite_col_px[k],
-                                    c.satellite_fraction * R)
-            factor = factor * (1.0 - drop * (1.0 - c.liquid_transmission))
+            radius = c.satellite_fraction * R
+            window = _window(rows, cols, s.satellite_row_px[k], s.satellite_col_px[k], radius + 2)
+            drop, _ = disc_coverage(rows[window[0]], cols[:, window[1]], s.satellite_row_px[k],
+                                    s.satellite_col_px[k], radius)
+            factor = np.array(np.broadcast_to(factor, (rows.shape[0], cols.shape[1])))
+            factor[window] *= 1.0 - drop * (1.0 - c.liquid_transmission)
         return factor
 
     # ----------------------------------------------------------------------- sensor

@@ -151,8 +151,8 @@ class CameraSettings:
     granule_transmission: float = 0.09
     limb_glow: float = 1.5
     asphericity: float = 0.01
-    specular_core: float = 0.9
-    specular_core_radius: float = 0.15
+    specular_core: float = 1.2
+    specular_core_radius: float = 0.2
     film_transmission: float = 0.55
     wall_transmission: float = 0.16
     wall_texture: float = 0.25
