@@ -31,6 +31,13 @@ EDGE_WIDTH_MIN_PX = 3.0
 _EDGE_WIDTH_SYSTEMATIC_PX = 0.08
 # Connected means: in every row of the gap the deficit area exceeds this many noise sigmas.
 CONNECTED_SIGMAS = 5.0
+# A gap shorter than this (rows) lies wholly in the menisci at the bridge's top and foot: the
+# bridge is seen but its neck width is not measured.
+MIN_GAP_ROWS = 10
+# A neck is a filament thinner than EDGE_WIDTH_MIN_PX only if the frame before showed a neck at
+# most this wide: a wide neck does not become a sub-pixel filament within one frame; what is
+# left after a wide neck snaps (remnant tips, a satellite droplet) is not a bridge.
+FILAMENT_FROM_PX = 4.0 * 3.0
 # A neck section at least EDGE_WIDTH_MIN_PX wide whose darkest deficit is below this fraction
 # of the bridge's opaque deficit was there for only part of the exposure: it broke meanwhile.
 FADED_FRACTION = 0.5
@@ -58,6 +65,9 @@ class NeckMeasurement:
     dark_deficit : float
         Median darkest deficit of the rows at least ``EDGE_WIDTH_MIN_PX`` wide (the bridge's
         opaque level, to convert the deficit area of a later thin neck to a width); NaN if none.
+    top_width_px : float
+        Widest of the bridge's three top rows (where it meets the granule), px; NaN if none
+        has two edges. The granule fit leaves out the arc this wide.
     faded : bool
         The narrowest section is wide but pale: the bridge broke during this frame's exposure
         (a thin real filament is narrow *and* pale; a partly exposed neck keeps its width).
@@ -70,6 +80,7 @@ class NeckMeasurement:
     connected: bool
     min_area_px: float
     dark_deficit: float
+    top_width_px: float = math.nan
     faded: bool = False
 
 
@@ -120,6 +131,8 @@ def measure_neck(
     widths, areas, peaks, sigma_area = _row_widths_and_areas(deficit, noise)
     wide = np.isfinite(widths) & (np.nan_to_num(widths) >= EDGE_WIDTH_MIN_PX)
     dark = float(np.median(peaks[wide])) if wide.any() else math.nan
+    top = widths[:3][np.isfinite(widths[:3])]
+    top_w = float(top.max()) if top.size else math.nan
     # Smooth the area over 3 rows: a row's noise must not break (or make) a connection.
     kernel = np.ones(3) / 3.0
     smooth = np.convolve(np.pad(areas, 1, mode="edge"), kernel, mode="valid")
@@ -128,9 +141,12 @@ def measure_neck(
     connected = min_area > CONNECTED_SIGMAS * sigma_area / math.sqrt(3.0)
     row = origin[0] + r0 + i_min
     if not connected:
-        return NeckMeasurement(math.nan, math.nan, float(row), False, min_area, dark)
+        return NeckMeasurement(math.nan, math.nan, float(row), False, min_area, dark, top_w)
     if widths[i_min] >= EDGE_WIDTH_MIN_PX and peaks[i_min] < FADED_FRACTION * opaque_deficit:
-        return NeckMeasurement(math.nan, math.nan, float(row), False, min_area, dark, faded=True)
+        return NeckMeasurement(math.nan, math.nan, float(row), False, min_area, dark, top_w, faded=True)
+    if r1 - r0 + 1 < MIN_GAP_ROWS:
+        # Connected, but every row is still in the menisci at the top and the foot.
+        return NeckMeasurement(math.nan, math.nan, float(row), True, min_area, dark, top_w)
     valid = np.isfinite(widths)
     if valid.any():
         i_edge = int(np.nanargmin(np.where(valid, widths, np.nan)))
@@ -139,10 +155,10 @@ def measure_neck(
             # plus the systematic part.
             err = math.hypot(math.sqrt(2.0) * noise / 0.4, _EDGE_WIDTH_SYSTEMATIC_PX)
             return NeckMeasurement(float(widths[i_edge]), err,
-                                   float(origin[0] + r0 + i_edge), True, min_area, dark)
+                                   float(origin[0] + r0 + i_edge), True, min_area, dark, top_w)
     width = min_area / max(opaque_deficit, 0.05)
     err = sigma_area / math.sqrt(3.0) / max(opaque_deficit, 0.05)
-    return NeckMeasurement(float(width), float(err), float(row), True, min_area, dark)
+    return NeckMeasurement(float(width), float(err), float(row), True, min_area, dark, top_w)
 
 
 def _row_widths_and_areas(
@@ -174,6 +190,26 @@ def _row_widths_and_areas(
     areas = cums[idx, hi + 1] - cums[idx, lo]
     n_span = float(np.median(hi - lo + 1))
     return widths, areas, peak, noise * math.sqrt(n_span)
+
+
+def continues_bridge(previous_neck_px: float, neck: NeckMeasurement) -> bool:
+    """Whether a connected measurement continues the bridge of the frame before.
+
+    Parameters
+    ----------
+    previous_neck_px : float
+        Neck width in the previous frame, px (NaN if not measured).
+    neck : NeckMeasurement
+        This frame's measurement.
+
+    Returns
+    -------
+    bool
+        False for a sub-pixel "filament" right after a neck wider than ``FILAMENT_FROM_PX``:
+        the bridge snapped in between.
+    """
+    thin = math.isfinite(neck.neck_px) and neck.neck_px < EDGE_WIDTH_MIN_PX
+    return not (neck.connected and thin and math.isfinite(previous_neck_px) and previous_neck_px > FILAMENT_FROM_PX)
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,9 @@ class CircleFit:
         Robust RMS distance of the edge points from the circle, px.
     arc_fraction : float
         Fraction of the rays that gave a usable edge point (1 = the whole outline).
+    ray_residuals_px : ndarray, (n_rays,)
+        Distance of each ray's edge point from the fitted circle (outward positive; NaN where
+        a ray gave no point), px: the granule's shape as seen in this frame.
     """
 
     row_px: float
@@ -56,6 +59,7 @@ class CircleFit:
     n_edge_points: int
     rms_px: float
     arc_fraction: float
+    ray_residuals_px: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -99,7 +103,7 @@ def edge_points(
     *,
     max_row_px: float = np.inf,
     excluded_half_angle_rad: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray, int]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Half-level crossings of the outline along rays from a predicted centre.
 
     Parameters
@@ -123,13 +127,16 @@ def edge_points(
     -------
     rows, cols : ndarray
         Edge points in frame coordinates, px.
+    rays : ndarray of int
+        Index into ``grid`` of the ray each point lies on.
     n_rays_tried : int
         Rays that were not excluded up front (the denominator of the arc fraction).
     """
     d_row, d_col = grid.d_row, grid.d_col
+    ray_ids = np.arange(d_row.size)
     if excluded_half_angle_rad > 0:
         keep = grid.from_down_rad >= excluded_half_angle_rad
-        d_row, d_col = d_row[keep], d_col[keep]
+        d_row, d_col, ray_ids = d_row[keep], d_col[keep], ray_ids[keep]
     radii = radius_px + grid.offsets_px
     h, w = norm.shape
     map_row = ((centre[0] - origin[0]) + d_row[:, None] * radii[None, :]).astype(np.float32)
@@ -138,12 +145,42 @@ def edge_points(
     ends_r, ends_c = map_row[:, [0, -1]], map_col[:, [0, -1]]
     inside = ((ends_r >= 0) & (ends_r <= h - 1) & (ends_c >= 0) & (ends_c <= w - 1)).all(axis=1)
     prof = cv2.remap(norm, map_col, map_row, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    # The edge of a disc of uniform darkness under any symmetric blur is where the profile
-    # crosses halfway between the disc's level and the background's; both are taken from the
-    # ends of the rays (medians, so rays into the bridge or film do not move them).
+    # The edge of a dark disc under any symmetric blur is where the profile crosses halfway
+    # between the disc's level just inside the edge and the background's just outside. The
+    # first pass takes the levels at the ends of the rays (medians over the rays). A backlit
+    # sphere brightens towards its limb, so that level is low and the outline reads small by a
+    # uniform ~0.15 px: harmless for the centre of a whole outline, and on a partial arc the
+    # fit absorbs a uniform shift in the radius. For the radius (the scale calibration) a
+    # second pass runs when the whole outline is visible: levels 3 px either side of the first
+    # crossings (beyond the blur), the inner one extrapolated linearly to the edge from 3 and
+    # 4 px inside. On a partial arc it would move the centre: a level other than the end-level
+    # shifts the motion-blurred top and bottom edges differently from the sharp sides.
+    step = float(radii[1] - radii[0])
     level = 0.5 * (fast_median(prof[:, :2].ravel()) + fast_median(prof[:, -2:].ravel()))
-    # Outermost crossing from dark to bright: the last sample below the level on each ray. A
-    # bright specular core lies further in and cannot create it.
+    idx, k, r_edge = _crossings(prof, radii, level, inside)
+    full = idx.size >= 0.9 * grid.d_row.size and not np.any(centre[0] + d_row[idx] * r_edge >= max_row_px)
+    if full:
+        n_s = prof.shape[1]
+        k3, k4 = np.clip(k - round(3.0 / step), 0, n_s - 1), np.clip(k - round(4.0 / step), 0, n_s - 1)
+        k_out = np.clip(k + 1 + round(3.0 / step), 0, n_s - 1)
+        in3, in4 = fast_median(prof[idx, k3]), fast_median(prof[idx, k4])
+        level = 0.5 * (in3 + 3.0 * (in3 - in4) + fast_median(prof[idx, k_out]))
+        idx, k, r_edge = _crossings(prof, radii, level, inside)
+    rows = centre[0] + d_row[idx] * r_edge
+    cols = centre[1] + d_col[idx] * r_edge
+    above_surface = rows < max_row_px
+    return rows[above_surface], cols[above_surface], ray_ids[idx][above_surface], int(d_row.size)
+
+
+def _crossings(
+    prof: np.ndarray, radii: np.ndarray, level: float, inside: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Outermost dark-to-bright crossing of ``level`` on each ray: the rays that have one, the
+    sample index just inside it and its sub-sample radius (linear interpolation), px.
+
+    Taking the last sample below the level on each ray, a bright specular core further in
+    cannot create a crossing; rays that start bright or never turn bright are dropped.
+    """
     below = prof < level
     n_s = below.shape[1]
     last_dark = n_s - 1 - np.argmax(below[:, ::-1], axis=1)
@@ -152,11 +189,7 @@ def edge_points(
     p0 = prof[idx, k]
     p1 = prof[idx, k + 1]
     frac = (level - p0) / np.maximum(p1 - p0, 1e-6)
-    r_edge = radii[k] + frac * (radii[1] - radii[0])
-    rows = centre[0] + d_row[idx] * r_edge
-    cols = centre[1] + d_col[idx] * r_edge
-    above_surface = rows < max_row_px
-    return rows[above_surface], cols[above_surface], int(d_row.size)
+    return idx, k, radii[k] + frac * (radii[1] - radii[0])
 
 
 def fast_median(values: np.ndarray) -> float:
@@ -213,7 +246,8 @@ def taubin_circle(rows: np.ndarray, cols: np.ndarray) -> tuple[float, float, flo
 
 
 def refine_circle(
-    rows: np.ndarray, cols: np.ndarray, seed: tuple[float, float, float], *, n_iter: int = 6
+    rows: np.ndarray, cols: np.ndarray, seed: tuple[float, float, float], *,
+    shape_px: np.ndarray | None = None, n_iter: int = 6,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Geometric circle fit: minimise the orthogonal distances with Tukey biweights.
 
@@ -223,6 +257,9 @@ def refine_circle(
         Edge points, px.
     seed : (row, col, radius)
         Starting circle (the Taubin fit), px.
+    shape_px : ndarray, optional
+        Known deviation of the outline from a circle at each point (outward positive), px:
+        the fit then places the granule's own shape, not a circle.
     n_iter : int
         Gauss-Newton iterations (converges in 2-3 from a Taubin seed).
 
@@ -240,10 +277,11 @@ def refine_circle(
     p = np.array(seed, dtype=float)
     jac = np.empty((rows.size, 3))
     jac[:, 2] = -1.0
+    shape = 0.0 if shape_px is None else shape_px
     for it in range(n_iter):
         dr, dc = rows - p[0], cols - p[1]
         dist = np.sqrt(dr * dr + dc * dc) + 1e-12
-        resid = dist - p[2]
+        resid = dist - p[2] - shape
         # Tukey biweight with c = 4.685 robust sigmas; the 0.05 px floor keeps noise-free
         # synthetic edges from rejecting everything.
         scale = max(1.4826 * fast_median(np.abs(resid)), 0.05)
@@ -273,17 +311,19 @@ def fit_granule(
     *,
     max_row_px: float = np.inf,
     excluded_half_angle_rad: float = 0.0,
+    shape_px: np.ndarray | None = None,
 ) -> CircleFit | None:
     """Centre and radius of the granule in one region of interest.
 
-    Parameters are those of :func:`edge_points`.
+    Parameters are those of :func:`edge_points`, and ``shape_px`` (n_rays,): the granule's
+    known deviation from a circle per ray (see :func:`refine_circle`), px.
 
     Returns
     -------
     CircleFit or None
         None when fewer than ``MIN_EDGE_POINTS`` edge points are found or the fit diverges.
     """
-    rows, cols, n_tried = edge_points(
+    rows, cols, rays, _ = edge_points(
         norm, origin, centre, radius_px, grid, max_row_px=max_row_px,
         excluded_half_angle_rad=excluded_half_angle_rad,
     )
@@ -291,16 +331,19 @@ def fit_granule(
         return None
     try:
         seed = taubin_circle(rows, cols)
-        params, cov, weights, rms = refine_circle(rows, cols, seed)
+        params, cov, weights, rms = refine_circle(
+            rows, cols, seed, shape_px=None if shape_px is None else shape_px[rays])
     except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError):
         return None
     if not np.all(np.isfinite(params)) or not (0.5 * radius_px < params[2] < 2.0 * radius_px):
         return None
     errs = np.sqrt(np.clip(np.diag(cov), 0.0, None) + SYSTEMATIC_PX**2)
     n_used = int((weights > 0).sum())
+    residuals = np.full(grid.angles.size, np.nan)
+    residuals[rays] = np.hypot(rows - params[0], cols - params[1]) - params[2]
     return CircleFit(
         float(params[0]), float(params[1]), float(params[2]), float(errs[0]), float(errs[1]),
-        float(errs[2]), n_used, rms, n_used / max(grid.angles.size, 1),
+        float(errs[2]), n_used, rms, n_used / max(grid.angles.size, 1), residuals,
     )
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -24,7 +24,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from tracking._validate import FrameAccess, check_fraction, check_positive, frame_access
-from tracking.bridge import NeckMeasurement, find_rupture, measure_neck
+from tracking.bridge import NeckMeasurement, continues_bridge, find_rupture, measure_neck
 from tracking.errors import TrackFailure
 from tracking.granule import SYSTEMATIC_PX, CircleFit, RayGrid, coarse_find, fast_median, fit_granule
 from tracking.scene import SceneLines, estimate_background, find_scene_lines
@@ -35,6 +35,14 @@ TRACK_COLUMNS = (
     "n_edge_points", "neck_px", "neck_err_px", "neck_row_px", "bridge", "in_film", "touching_wall",
     "quality",
 )
+
+
+#: After the impact, the liquid climbs the granule above the film surface and above the bridge's
+#: contact line: edge points within this fraction of the radius above the surface, and within
+#: this angle above the contact line, are not used (a meniscus rising ~0.1 R and decaying over
+#: ~0.35 R, as in the synthetic camera).
+MENISCUS_FRACTION = 0.35
+MENISCUS_RAD = 0.35
 
 
 @dataclass(frozen=True)
@@ -53,11 +61,11 @@ class TrackSettings:
     min_partial_arc : float
         A fit from less than this fraction of the rays is flagged "partial".
     bridge_exclusion_rad : float
-        After the granule has entered the film, edge points within this angle of straight down
-        (the bridge attachment and its meniscus) are not used, rad.
+        After the impact, edge points within this angle of straight down (the bridge attachment
+        and its meniscus) are not used, rad; wider where the measured bridge is wider.
     film_margin_px : float
         Edge points closer than this to the film surface are not used (meniscus, mirror image),
-        px; in the film the margin grows by 20 % of the radius (the liquid climbing the granule).
+        px; after the impact the margin grows by ``MENISCUS_FRACTION`` of the radius.
     frames_after_rupture : int
         Frames still analysed after the bridge ruptured (for the rebound fit).
     frames_after_release : int
@@ -141,6 +149,32 @@ class TrackMeta:
     elapsed_s: float
 
 
+class _ShapeTemplate:
+    """The granule's deviation from a circle per ray, learnt from the whole outlines seen in
+    free fall. A real granule is not a perfect sphere: a circle fitted to part of its outline
+    (in the film, beside the bridge) would move the centre by a large fraction of that
+    deviation; with the template the fit places the granule's own outline. Assumes the granule
+    does not turn much between free fall and rupture."""
+
+    MIN_FRAMES = 3
+
+    def __init__(self, n_rays: int) -> None:
+        self.sum = np.zeros(n_rays)
+        self.count = np.zeros(n_rays)
+
+    def add(self, residuals: np.ndarray) -> None:
+        ok = np.isfinite(residuals)
+        self.sum[ok] += residuals[ok]
+        self.count[ok] += 1
+
+    def template(self) -> np.ndarray | None:
+        """Mean deviation per ray (zero mean, px), or None before MIN_FRAMES whole outlines."""
+        if self.count.max() < self.MIN_FRAMES:
+            return None
+        mean = np.where(self.count > 0, self.sum / np.maximum(self.count, 1), 0.0)
+        return mean - mean[self.count > 0].mean()
+
+
 class _Loop:
     """Mutable state of one pass over the frames (prediction, phase, stop conditions)."""
 
@@ -158,7 +192,7 @@ class _Loop:
         self.ref_rows, self.ref_cols = self.ref_rows[bright], self.ref_cols[bright]
         self.inv_ref = inv_background[self.ref_rows, self.ref_cols]
         self.history: list[tuple[int, float, float, float]] = []  # (frame, row, col, radius)
-        self.entered_film = False
+        self.impacted = False
         self.left_wall_frame: int | None = None
         self.touched_wall = False
         self.rupture_seen_frame: int | None = None
@@ -167,6 +201,10 @@ class _Loop:
         self.rest_run = 0
         self.lost_run = 0
         self.dark_deficit = 0.8
+        self.attach_width_px = math.nan
+        self.frame_index = 0
+        self.last_neck_px = math.nan
+        self.shape = _ShapeTemplate(settings.n_rays)
         self.faded_frames: set[int] = set()
         self.n_decoded = 0
 
@@ -184,14 +222,15 @@ class _Loop:
             return None
         f1, r1, c1, rad = self.history[-1]
         if len(self.history) == 1:
-            return r1, c1, rad
+            return None  # no velocity yet: find the granule afresh
         f0, r0, c0, _ = self.history[-2]
         if f1 - f0 == 0:
             return r1, c1, rad
         k = 1.0 / (f1 - f0)
         return r1 + (r1 - r0) * k, c1 + (c1 - c0) * k, rad
 
-    def fit(self, frame: np.ndarray, guess: tuple[float, float, float] | None) -> tuple[CircleFit | None, Any]:
+    def fit(self, frame: np.ndarray, guess: tuple[float, float, float] | None,
+            retry: bool = True) -> tuple[CircleFit | None, Any]:
         rows, cols = self.access.shape
         s = self.settings
         if guess is None:
@@ -200,24 +239,38 @@ class _Loop:
                 return None, None
         row, col, rad = guess
         surface = self.lines.surface_row_at(col)
-        margin = s.film_margin_px + (0.2 * rad if self.entered_film else 0.0)
+        margin = s.film_margin_px + (MENISCUS_FRACTION * rad if self.impacted else 0.0)
         reach = rad + s.edge_search_px + 2.0
         bottom = surface + 3.0 if self.bridge_active() else row + reach
         r0, r1 = max(int(row - reach), 0), min(int(math.ceil(max(bottom, row + reach))) + 1, rows)
-        c0, c1 = max(int(col - reach), 0), min(int(math.ceil(col + reach)) + 1, cols)
+        side = max(reach, 1.5 * rad + 4.0) if self.bridge_active() else reach
+        c0, c1 = max(int(col - side), 0), min(int(math.ceil(col + side)) + 1, cols)
         if r1 - r0 < 8 or c1 - c0 < 8:
             return None, None
         norm = self.normalised(frame, r0, r1, c0, c1)
-        excl = s.bridge_exclusion_rad if self.entered_film else 0.0
+        excl = self.exclusion_rad(rad)
         fit = fit_granule(norm, (float(r0), float(c0)), (row, col), rad, self.grid,
-                          max_row_px=surface - margin, excluded_half_angle_rad=excl)
-        if fit is not None and math.hypot(fit.row_px - row, fit.col_px - col) > 0.5 * s.edge_search_px:
-            # The prediction was poor: cast the rays again from the first fit.
-            fit = fit_granule(norm, (float(r0), float(c0)), (fit.row_px, fit.col_px), fit.radius_px,
-                              self.grid, max_row_px=surface - margin, excluded_half_angle_rad=excl)
+                          max_row_px=surface - margin, excluded_half_angle_rad=excl,
+                          shape_px=self.shape.template() if self.impacted else None)
+        if retry and fit is not None and math.hypot(fit.row_px - row, fit.col_px - col) > 0.5 * s.edge_search_px:
+            # The prediction was poor: a new region of interest and rays from the first fit.
+            return self.fit(frame, (fit.row_px, fit.col_px, fit.radius_px), retry=False)
         if fit is not None and not self.plausible(fit):
             fit = None
         return fit, (norm, r0, c0)
+
+    def exclusion_rad(self, radius_px: float) -> float:
+        """Half angle around straight down whose edge points are not used: the bridge
+        attachment (measured width of the bridge's top, 3 px meniscus margin), at least
+        ``bridge_exclusion_rad``, from the impact on a wet wall until the bridge's remnants have
+        retracted (2 frames after the rupture was confirmed); otherwise none."""
+        done = self.rupture_seen_frame is not None and self.frame_index - self.rupture_seen_frame >= 2
+        if not (self.impacted and self.bridge_wanted) or done:
+            return 0.0
+        if not math.isfinite(self.attach_width_px):
+            return self.settings.bridge_exclusion_rad
+        sine = min(0.5 * self.attach_width_px / radius_px, 1.0)
+        return max(self.settings.bridge_exclusion_rad, math.asin(sine) + MENISCUS_RAD)
 
     def plausible(self, fit: CircleFit) -> bool:
         """A fit is the granule if its radius matches the recent ones (6 %, at least 2 px) and
@@ -237,7 +290,7 @@ class _Loop:
         return found
 
     def bridge_active(self) -> bool:
-        return self.bridge_wanted and self.entered_film and self.rupture_seen_frame is None
+        return self.bridge_wanted and self.impacted and self.rupture_seen_frame is None
 
     def neck(self, fit: CircleFit, roi: Any) -> NeckMeasurement | None:
         norm, r0, c0 = roi
@@ -245,10 +298,13 @@ class _Loop:
         # Skip the bridge's top (granule meniscus) and foot (film meniscus): a couple of px each.
         top = fit.row_px + fit.radius_px + 2.0
         bottom = surface - 2.0
-        m = measure_neck(norm, (float(r0), float(c0)), top, bottom, fit.col_px, fit.radius_px,
+        # The neck may be nearly as wide as the granule and the foot wider: search +-1.5 R.
+        m = measure_neck(norm, (float(r0), float(c0)), top, bottom, fit.col_px, 1.5 * fit.radius_px,
                          self.noise_norm, self.dark_deficit)
         if m is not None and math.isfinite(m.dark_deficit):
             self.dark_deficit = m.dark_deficit
+        if m is not None and math.isfinite(m.top_width_px):
+            self.attach_width_px = m.top_width_px
         return m
 
 
@@ -337,6 +393,7 @@ def track_recording(
 def _analyse_frame(loop: _Loop, i: int, frame: np.ndarray) -> tuple[tuple, bool]:
     """Fit one frame, update the loop state; returns the Track row and whether to stop."""
     s = loop.settings
+    loop.frame_index = i
     fit, roi = loop.fit(frame, loop.predict())
     if fit is None and loop.history:
         fit, roi = loop.fit(frame, None)  # lost the prediction: search the whole frame
@@ -347,15 +404,21 @@ def _analyse_frame(loop: _Loop, i: int, frame: np.ndarray) -> tuple[tuple, bool]
         return (i, nan, nan, nan, nan, nan, nan, nan, 0, nan, nan, nan, False, False, False, "lost"), stop
     loop.lost_run = 0
     loop.history.append((i, fit.row_px, fit.col_px, fit.radius_px))
+    if not loop.impacted and fit.arc_fraction >= 0.9:
+        loop.shape.add(fit.ray_residuals_px)
     lines = loop.lines
     lowest = fit.row_px + fit.radius_px
     in_film = lowest > lines.surface_row_at(fit.col_px) + 0.5 and not lines.dry
     touching = lowest >= lines.wall_row_at(fit.col_px) - 1.0
-    loop.entered_film |= in_film or touching
+    loop.impacted |= in_film or touching or _bounced(loop.history, lowest - lines.surface_row_at(fit.col_px), fit.radius_px)
     neck = None
     if loop.bridge_active() and not in_film and roi is not None:
         neck = loop.neck(fit, roi)
+    if neck is not None and not continues_bridge(loop.last_neck_px, neck):
+        neck = replace(neck, connected=False, neck_px=math.nan, neck_err_px=math.nan)
     connected = bool(neck is not None and neck.connected)
+    if connected:
+        loop.last_neck_px = neck.neck_px
     if neck is not None and neck.faded:
         loop.faded_frames.add(i)
     stop = _update_phase(loop, i, fit, in_film, touching, neck, connected)
@@ -367,6 +430,15 @@ def _analyse_frame(loop: _Loop, i: int, frame: np.ndarray) -> tuple[tuple, bool]
               fit.radius_err_px, fit.n_edge_points, neck_px, neck_err, neck_row, connected, in_film,
               touching, quality)
     return record, stop
+
+
+def _bounced(history: list[tuple[int, float, float, float]], gap_px: float, radius_px: float) -> bool:
+    """The granule turned from falling to rising near the surface: it hit the film (or the wall)
+    between two frames, which a fast granule on a thin film does."""
+    if len(history) < 3:
+        return False
+    (f0, r0, _, _), (f1, r1, _, _), (f2, r2, _, _) = history[-3:]
+    return r1 > r0 and r2 < r1 and gap_px > -radius_px and abs(gap_px) < radius_px
 
 
 def _update_phase(loop: _Loop, i: int, fit: CircleFit, in_film: bool, touching: bool,
@@ -385,7 +457,7 @@ def _update_phase(loop: _Loop, i: int, fit: CircleFit, in_film: bool, touching: 
         loop.touched_wall = True
     elif loop.touched_wall and loop.left_wall_frame is None:
         loop.left_wall_frame = i
-    if len(loop.history) >= 2 and loop.entered_film:
+    if len(loop.history) >= 2 and loop.impacted:
         (f0, r0, c0, _), (f1, r1, c1, _) = loop.history[-2], loop.history[-1]
         # At rest on the wall means no motion along the wall normal (the rows).
         speed = abs(r1 - r0) / max(f1 - f0, 1)

@@ -101,9 +101,10 @@ def test_roi_origin_offsets_the_result():
 def test_points_below_surface_and_in_bridge_sector_are_excluded():
     img = _disc_image((60.0, 55.0), 30.0)
     grid = RayGrid.make(96, 6.0)
-    rows, _, tried = edge_points(img, (0.0, 0.0), (60.0, 55.0), 30.0, grid, max_row_px=70.0)
+    rows, _, _, tried = edge_points(img, (0.0, 0.0), (60.0, 55.0), 30.0, grid, max_row_px=70.0)
     assert rows.max() < 70.0 and tried == 96
-    rows, cols, tried = edge_points(img, (0.0, 0.0), (60.0, 55.0), 30.0, grid, excluded_half_angle_rad=0.8)
+    rows, cols, rays, tried = edge_points(img, (0.0, 0.0), (60.0, 55.0), 30.0, grid, excluded_half_angle_rad=0.8)
+    assert np.all(grid.from_down_rad[rays] >= 0.8)
     angle_from_down = np.abs(np.arctan2(cols - 55.0, rows - 60.0))
     assert angle_from_down.min() >= 0.8 - 1e-9 and tried < 96
     # A fit from the visible part only is still exact.
@@ -113,8 +114,68 @@ def test_points_below_surface_and_in_bridge_sector_are_excluded():
 
 def test_rays_cut_by_the_border_are_dropped():
     img = _disc_image((20.0, 55.0), 30.0)  # top of the disc is outside the image
-    rows, _, _ = edge_points(img, (0.0, 0.0), (20.0, 55.0), 30.0, RayGrid.make(96, 6.0))
+    rows, _, _, _ = edge_points(img, (0.0, 0.0), (20.0, 55.0), 30.0, RayGrid.make(96, 6.0))
     assert rows.size > 12 and rows.min() >= 0.0
     fit = fit_granule(img, (0.0, 0.0), (20.0, 55.0), 30.0, RayGrid.make(96, 6.0))
     assert fit.arc_fraction < 0.8
     assert (fit.row_px, fit.radius_px) == pytest.approx((20.0, 30.0), abs=0.03)
+
+
+def test_fractional_parts_flat_for_uniform_positions():
+    # 200 discs at uniformly random sub-pixel positions, 1 % noise: a pixel-locking fitter
+    # would pile the fractional parts of its centres up; the chi-square test of
+    # tracking.diagnostics must accept the histogram as flat (10 bins, 20 per bin).
+    import pandas as pd
+
+    from tracking.diagnostics import subpixel_bias
+
+    rng = np.random.default_rng(7)
+    grid = RayGrid.make(64, 6.0)
+    found, true = [], []
+    for _ in range(200):
+        centre = (60.0 + rng.uniform(0, 1), 55.0 + rng.uniform(0, 1))
+        img = _disc_image(centre, 30.0, ss=4) + rng.normal(0, 0.01, (120, 110)).astype(np.float32)
+        fit = fit_granule(img, (0.0, 0.0), (60.5, 55.5), 30.0, grid)
+        found.append((fit.row_px, fit.col_px))
+        true.append(centre)
+    track = pd.DataFrame(found, columns=["row_px", "col_px"])
+    for column in ("row_px", "col_px"):
+        assert subpixel_bias(track, column).flat
+    # A pixel-locked tracker (positions rounded to the pixel centre) is caught.
+    locked = track.assign(row_px=np.round(track["row_px"] * 2) / 2)
+    assert not subpixel_bias(locked, "row_px").flat
+    err = np.array(found) - np.array(true)
+    assert np.sqrt(np.mean(err**2)) <= 0.02  # 1 % noise on 64 rays: ~0.005 px expected
+
+
+def test_subpixel_bias_rejects_bad_input():
+    import pandas as pd
+
+    from tracking.diagnostics import subpixel_bias
+
+    with pytest.raises(ValueError, match="no column 'x_px'"):
+        subpixel_bias(pd.DataFrame({"row_px": np.arange(100.0)}), "x_px")
+    with pytest.raises(ValueError, match="too few"):
+        subpixel_bias(pd.DataFrame({"row_px": np.arange(10.0)}), "row_px")
+
+
+def test_shape_template_places_an_aspherical_outline():
+    # A slightly elliptical granule (1.5 % lobes) seen only on its upper 200 degrees: a plain
+    # circle fit is pulled off by a large fraction of the 0.45 px deviation; with the shape
+    # learnt from its whole outline the centre is right to 0.03 px.
+    centre, radius = (60.0, 55.0), 30.0
+    offs = (np.arange(8) + 0.5) / 8 - 0.5
+    rr = (np.arange(120)[:, None] + offs[None, :]).reshape(-1)[:, None]
+    cc = (np.arange(110)[:, None] + offs[None, :]).reshape(-1)[None, :]
+    ang = np.arctan2(cc - centre[1], rr - centre[0])
+    edge = radius * (1 + 0.015 * np.cos(2 * (ang - 0.6)))
+    inside = np.hypot(rr - centre[0], cc - centre[1]) < edge
+    img = np.where(inside, 0.1, 1.0).reshape(120, 8, 110, 8).mean(axis=(1, 3))
+    img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 0.9)
+    grid = RayGrid.make(96, 6.0)
+    whole = fit_granule(img, (0.0, 0.0), centre, radius, grid)
+    plain = fit_granule(img, (0.0, 0.0), centre, radius, grid, excluded_half_angle_rad=1.4)
+    shaped = fit_granule(img, (0.0, 0.0), centre, radius, grid, excluded_half_angle_rad=1.4,
+                         shape_px=np.nan_to_num(whole.ray_residuals_px))
+    assert np.hypot(plain.row_px - 60.0, plain.col_px - 55.0) > 0.1
+    assert np.hypot(shaped.row_px - 60.0, shaped.col_px - 55.0) <= 0.03
