@@ -28,6 +28,7 @@ import datetime as _dt
 import html
 import importlib.metadata
 import json
+import math
 import platform
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -284,11 +285,41 @@ def _drops_body(inputs: ReportInputs) -> str:
                      f"</summary>{_table_html(drops[columns])}</details>")
     if not inputs.drop_figures:
         parts.append("<p class=\"note\">No per-drop figures.</p>")
+    rows = {} if drops is None or "video" not in drops else {
+        str(r["video"]): r for r in drops.to_dict("records")}
     for video, paths in inputs.drop_figures.items():
-        caption = html.escape(video)
-        parts.append("\n".join(_figure_html(p, caption=f"{caption}: {html.escape(p.stem)}",
-                                            thumbnail=True, escape=False) for p in paths))
+        ordered = sorted(paths, key=lambda p: _figure_rank(p.stem))
+        figures = "".join(
+            _figure_html(p, caption=_figure_kind(p.stem, video), thumbnail=True) for p in ordered)
+        parts.append(f"<div class=\"drop\"><h4>{html.escape(video)}"
+                     f"<span class=\"note\">{_drop_line(rows.get(video))}</span></h4>"
+                     f"<div class=\"row\">{figures}</div></div>")
     return "\n".join(parts)
+
+
+#: order of a drop's figures: the Fig 7 v(x) curve, the comparison with the model, the rest
+FIGURE_ORDER = ("_vx", "_sim", "_overlay")
+
+
+def _figure_rank(stem: str) -> int:
+    return next((i for i, tag in enumerate(FIGURE_ORDER) if stem.endswith(tag)), len(FIGURE_ORDER))
+
+
+def _figure_kind(stem: str, video: str) -> str:
+    kind = stem[len(video):].strip("_-. ") if stem.startswith(video) else stem
+    return {"vx": "v(x), Fig 7", "sim": "measured vs simulated", "overlay": "frames with fits"
+            }.get(kind, kind or stem)
+
+
+def _drop_line(row: dict | None) -> str:
+    if row is None:
+        return ""
+    if str(row.get("status")) != "ok":
+        return f" &mdash; {html.escape(str(row.get('status')))}: {html.escape(str(row.get('error', '')))}"
+    stuck = str(row.get("stuck")).lower() in {"true", "1", "1.0"}
+    if stuck:
+        return " &mdash; stuck (e_n = 0)"
+    return f" &mdash; e_n = {float(row['e_n']):.4f} ± {float(row.get('e_n_err', math.nan)):.4f}"
 
 
 def _settings_body(inputs: ReportInputs) -> str:
@@ -323,16 +354,15 @@ def _format_number(value: float) -> str:
     return f"{value:.4g}"
 
 
-def _figure_html(path: Path, *, caption: str, thumbnail: bool, escape: bool = True) -> str:
+def _figure_html(path: Path, *, caption: str, thumbnail: bool) -> str:
     data = path.read_bytes()
     if thumbnail:
         data = _thumbnail_png(data, path)
-    caption = html.escape(caption) if escape else caption
     return FIGURE.substitute(
         css_class="thumb" if thumbnail else "full",
         data=base64.b64encode(data).decode("ascii"),
         alt=html.escape(path.stem),
-        caption=caption,
+        caption=html.escape(caption),
     )
 
 

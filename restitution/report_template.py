@@ -34,6 +34,8 @@ td.text, th.text { text-align: left; }
 figure { display: inline-block; margin: 0.5em; vertical-align: top; }
 figure img { max-width: 34em; height: auto; border: 1px solid #ddd; }
 figure.thumb img { max-width: 16em; }
+div.drop h4 { margin: 0.8em 0 0.1em 0; font-size: 0.95em; }
+div.drop div.row { display: flex; flex-wrap: wrap; align-items: flex-start; }
 figcaption { font-size: 0.8em; color: #555; max-width: 34em; }
 pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.8em; }
 .note { color: #555; font-size: 0.9em; }
