@@ -210,6 +210,11 @@ def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], 
     simulator = simulator or default_simulator()
     if measured.empty:
         raise CompareError("no measured condition to fit")
+    if "rupture_constant" in names and base.rupture.rule != "film_withdrawal":
+        raise ValueError(
+            "rupture_constant acts only with the film_withdrawal rupture rule, but the model's "
+            f"rule is {base.rupture.rule!r}: give --params with \"rupture_rule\": "
+            "\"film_withdrawal\"")
     specs = [FITTABLE[n] for n in names]
     start_si = {p.name: float(getattr_flat(base, p.field)) for p in specs}
     for p in specs:
@@ -265,7 +270,9 @@ def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], 
         rms_e_n_before=float(np.sqrt(np.mean((r0[:n_cond] * sigma_e) ** 2))),
         rms_e_n_after=float(np.sqrt(np.mean((solution.fun[:n_cond] * sigma_e) ** 2))),
         n_residuals=int(solution.fun.size), success=bool(solution.success),
-        message=str(solution.message), nfev=int(solution.nfev),
+        message=str(solution.message) + ("" if all(map(math.isfinite, stderr.values())) else
+                                         "; not all parameters are identifiable from these data"),
+        nfev=int(solution.nfev),
     )
 
 

@@ -119,6 +119,9 @@ def test_bad_fit_requests_and_parameter_files_are_clear_errors(tmp_path: Path) -
     with pytest.raises(ValueError, match="outside the fit bounds"):
         fit_model(_measured(outside), outside, ["cutoff_gap"], condition_columns=COLUMNS,
                   simulator=lubrication_model)
+    with pytest.raises(ValueError, match="film_withdrawal"):
+        fit_model(_measured(ImpactParams.paper_default()), ImpactParams.paper_default(),
+                  ["rupture_constant"], condition_columns=COLUMNS, simulator=lubrication_model)
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     with pytest.raises(ValueError, match="bad.json: not a readable JSON"):
@@ -128,3 +131,12 @@ def test_bad_fit_requests_and_parameter_files_are_clear_errors(tmp_path: Path) -
         load_params_file(bad)
     assert set(FITTABLE) == {"cutoff_gap", "contact_angle_advancing", "contact_angle_receding",
                              "rupture_constant"}
+
+
+def test_a_parameter_the_data_cannot_see_is_reported_unidentifiable() -> None:
+    """The closed form ignores contact angles: no finite uncertainty may be claimed."""
+    base = ImpactParams.paper_default()
+    fit = fit_model(_measured(base), base, ["contact_angle_advancing"], condition_columns=COLUMNS,
+                    simulator=lubrication_model)
+    assert math.isnan(fit.stderr["contact_angle_advancing"])
+    assert "not all parameters are identifiable" in fit.message
