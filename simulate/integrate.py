@@ -26,7 +26,7 @@ from simulate.params import ImpactParams
 from simulate.phases import (OUTCOMES, PHASES, SEGMENTS, ImpactSetup, acceleration,
                              build_setup, exit_events)
 from simulate.results import STATUS_MESSAGES, DenseTrajectory, PhaseSpan, SimulationResult
-from simulate.stepper import integrate_segment
+from simulate.stepper import SegmentRun, integrate_segment
 
 
 def simulate_impact(params: ImpactParams) -> SimulationResult:
@@ -66,8 +66,14 @@ def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
         if spec.name == "dry_flight" and y <= 0.0:
             return records, "rebound", ""  # zero-overlap release: already back at x = 0
         scale = setup.length_scale_m(spec)
+        events = exit_events(setup, spec)
+        if any(ev.name == "no_escape" and ev.func(y, v) < 0.0 for ev in events):
+            # sticking is already certain at the start of this segment
+            records.append(SegmentRecord(spec, origin, SegmentRun(
+                t_end=t, y_end=y, v_end=v, event="no_escape", status="event")))
+            return records, "stuck", ""
         run = integrate_segment(
-            acceleration(setup, spec), t, y, v, events=exit_events(setup, spec),
+            acceleration(setup, spec), t, y, v, events=events,
             t_stop=num.max_time_s, rtol=num.rtol, atol_y=num.rtol * scale,
             atol_v=num.rtol * v_impact, first_step=_first_step(setup, spec.phase, y, v, scale),
             max_steps=steps_left)
@@ -196,12 +202,13 @@ def _max_overlap(records: list[SegmentRecord]) -> float:
         if rec.spec.phase != "contact":
             continue
         run = rec.run
+        qv_all, qy_all = run.qv, run.qy
         for i in range(len(run.t_start)):
-            h, q, y0, v0 = run.h[i], run.qv[i], run.y0[i], run.v0[i]
+            h, q, y0, v0 = run.h[i], qv_all[i], run.y0[i], run.v0[i]
             v_at = (lambda s: v0 + h * s * (q[0] + s * (q[1] + s * (q[2] + s * q[3]))))
             if v_at(0.0) > 0.0 >= v_at(1.0):
                 s_max = brentq(v_at, 0.0, 1.0, xtol=1e-14)
-                qy = run.qy[i]
+                qy = qy_all[i]
                 best = y0 + h * s_max * (qy[0] + s_max * (qy[1] + s_max * (qy[2] + s_max * qy[3])))
                 break
     return best

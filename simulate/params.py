@@ -27,6 +27,8 @@ STANDARD_GRAVITY_M_S2 = 9.80665
 
 CONTACT_END_RULES = ("force_zero", "zero_overlap")
 RUPTURE_RULES = ("given", "film_withdrawal", "lian", "willett")
+#: thinnest film (m): below a nanometre there is no continuum film to speak of
+MIN_FILM_M = 1e-9
 FORCE_NAMES = (
     "gravity",
     "buoyancy",
@@ -128,7 +130,8 @@ class Layer:
     Parameters
     ----------
     thickness_m : float
-        Film thickness h_s (m), in [0, 0.1]; 0 is a dry wall. Default 200 µm (paper Fig 9).
+        Film thickness h_s (m): 0 (a dry wall) or in [1 nm, 0.1 m]. Default 200 µm
+        (paper Fig 9).
     lubrication_cutoff_m : float
         Cut-off gap h_r (m), > 0: the granule-wall gap below which the lubrication force
         Eq (9) is switched off. It stands for the surface roughness, i.e. the height of the
@@ -141,7 +144,10 @@ class Layer:
     lubrication_cutoff_m: float = 2e-6
 
     def __post_init__(self) -> None:
-        _check("layer.thickness_m", self.thickness_m, 0.0, 0.1)
+        _check("layer.thickness_m", self.thickness_m, 0.0, 0.1, high_open=False)
+        if 0.0 < self.thickness_m < MIN_FILM_M:
+            raise ValueError(f"parameter `layer.thickness_m` = {self.thickness_m!r} must be 0 "
+                             f"(dry) or at least {MIN_FILM_M:g} m")
         _check("layer.lubrication_cutoff_m", self.lubrication_cutoff_m, 0.0, 1e-2, low_open=True)
 
     @property
@@ -238,7 +244,7 @@ class Numerics:
     ----------
     rtol : float
         Relative tolerance of the adaptive Dormand-Prince 5(4) steps, in [1e-13, 1e-2].
-        Default 1e-8: |e_n| error ~1e-7 and the energy ledger closed to ~1e-7 E_kin
+        Default 1e-9: |e_n| error ~1e-8 and the energy ledger closed to < 1e-6 E_kin
         (benchmarks/results/simulator_work_precision.md).
     max_steps : int
         Bound on accepted + rejected steps over the whole impact (never hangs). Default 20000.
@@ -250,7 +256,7 @@ class Numerics:
         stuck. Default 1e-3.
     """
 
-    rtol: float = 1e-8
+    rtol: float = 1e-9
     max_steps: int = 20000
     max_time_s: float = 2.0
     rest_fraction: float = 1e-3

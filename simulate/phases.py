@@ -13,6 +13,22 @@ minus the gap in the film and the overlap x_c in contact (small near the wall, w
 relative tolerance must bite); interval IV uses origin 0, so y = -s (s: height above the film).
 
 A dry impact (h_s = 0) runs only gravity + contact and a free flight back to x = 0.
+
+A film thicker than the granule closes over its top at x = 2R, where the surface tension
+of Eq (2) vanishes like sqrt(2R - x): the ``immersed`` event restarts the segment there.
+
+Sticking: in the film the granule is at rest once slower than ``numerics.rest_fraction``
+of its impact speed (``rest``), or when its motion reverses (``reversal`` on the way down,
+``apex`` on the way up; a reversal can fall between two steps without the speed ever being
+sampled below the rest speed). In the bridge it sticks when it falls back (``apex``).
+``no_escape`` ends a film segment as soon as sticking is certain: lubrication alone takes
+m Δv = 6πηR² ln(h_s / gap) on the way out (rigid limit of Davis et al. 1986), the contact
+cannot add energy and, for ρ_p >= ρ_l, the other forces only add losses on the way up; so
+the granule sticks once its momentum (on the way down: bounded by max(m v, m F gap / c),
+F = m g + 2πRγ the largest pull into the film, c = 6πηR²) is below c ln(h_s/max(gap, h_r)).
+On the way down it fires only once the motion also creeps (v < 2 F gap / c), so the
+inertial part of the penetration stays in the trajectory. This stops the overdamped creep
+into very viscous films, where an explicit integrator would otherwise crawl.
 """
 
 from __future__ import annotations
@@ -22,6 +38,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from simulate import forces as F
+from simulate.fused_rhs import fused_acceleration
 from simulate.bridge import BridgeGeometry, attraction_limit_height, pinned_wetted_angle
 from simulate.params import ImpactParams
 from simulate.rupture import entrained_volume_m3, rupture_height
@@ -73,16 +90,22 @@ FORCE_LEDGER = {
 _FILM = ("gravity", "buoyancy", "surface_tension", "drag")
 SEGMENTS: dict[str, SegmentSpec] = {s.name: s for s in (
     SegmentSpec("penetration_lubricated", "penetration", _FILM + ("lubrication",),
-                (("cutoff", "penetration_below_cutoff"), ("rest", "stuck"))),
+                (("cutoff", "penetration_below_cutoff"), ("rest", "stuck"),
+                 ("reversal", "stuck"), ("no_escape", "stuck"),
+                 ("immersed", "penetration_lubricated"))),
     SegmentSpec("penetration_below_cutoff", "penetration", _FILM,
-                (("wall_contact", "contact"), ("rest", "stuck"))),
+                (("wall_contact", "contact"), ("rest", "stuck"), ("reversal", "stuck"),
+                 ("no_escape", "stuck"), ("immersed", "penetration_below_cutoff"))),
     SegmentSpec("contact", "contact",
                 ("gravity", "buoyancy", "drag", "contact_elastic", "contact_damping"),
                 (("release", "emergence_below_cutoff"),)),
     SegmentSpec("emergence_below_cutoff", "emergence", _FILM,
-                (("surface", "bridge"), ("cutoff", "emergence_lubricated"), ("rest", "stuck"))),
+                (("surface", "bridge"), ("cutoff", "emergence_lubricated"), ("rest", "stuck"),
+                 ("apex", "stuck"), ("no_escape", "stuck"),
+                 ("immersed", "emergence_below_cutoff"))),
     SegmentSpec("emergence_lubricated", "emergence", _FILM + ("lubrication",),
-                (("surface", "bridge"), ("rest", "stuck"))),
+                (("surface", "bridge"), ("rest", "stuck"), ("apex", "stuck"),
+                 ("no_escape", "stuck"), ("immersed", "emergence_lubricated"))),
     SegmentSpec("bridge", "bridge",
                 ("gravity", "surface_tension", "capillary_pressure", "liquid_gravity"),
                 (("rupture", "rebound"), ("apex", "stuck"))),
@@ -145,7 +168,9 @@ class ImpactSetup:
         if segment.phase == "contact":
             return self.hertz_overlap_m
         if segment.phase == "bridge":
-            return self.radius_m
+            # the meniscus radius R1 starts at about h_s / (1 + cos Θ): the bridge force
+            # changes over that length first
+            return min(self.radius_m, self.rupture_height_m, self.layer_m)
         return min(self.cutoff_m, self.radius_m)
 
 
@@ -223,29 +248,39 @@ def force_terms(setup: ImpactSetup, segment: SegmentSpec) -> dict[str, ForceTerm
 
 
 def acceleration(setup: ImpactSetup, segment: SegmentSpec) -> Callable[[float, float], float]:
-    """a(y, v) = (sum of the segment's forces) / m_p (m/s^2), constants folded in."""
-    terms = force_terms(setup, segment)
-    constant = 0.0
-    variable = []
-    for f in terms.values():
-        if isinstance(f, float):
-            constant += f
-        else:
-            variable.append(f)
-    inv_m = 1.0 / setup.mass_kg
-    if not variable:
-        return lambda y, v: constant * inv_m
-    if len(variable) == 1:
-        (f1,) = variable
-        return lambda y, v: (constant + f1(y, v)) * inv_m  # type: ignore[operator]
+    """a(y, v) = (sum of the segment's forces) / m_p (m/s^2), as one fused float closure.
 
-    def acc(y: float, v: float) -> float:
-        total = constant
-        for f in variable:
-            total += f(y, v)  # type: ignore[operator]
-        return total * inv_m
+    See :mod:`simulate.fused_rhs`; it evaluates the same forces as :func:`force_terms`.
+    """
+    return fused_acceleration(setup, segment)
 
-    return acc
+
+def _no_escape_event(setup: ImpactSetup, segment: SegmentSpec) -> Event:
+    """Certain sticking: momentum below the lubrication loss to the film surface (see above)."""
+    p = setup.params
+    m, r, h_s, h_r = setup.mass_kg, setup.radius_m, setup.layer_m, setup.cutoff_m
+    c = 6.0 * math.pi * p.liquid.viscosity_pa_s * r * r
+    usable = setup.enabled("lubrication") and h_s > h_r and (
+        p.granule.density_kg_m3 >= p.liquid.density_kg_m3)
+    if not usable:
+        return Event("no_escape", lambda y, v: 1.0, -1)
+    if segment.phase == "penetration":
+        loss = c * math.log(h_s / h_r)
+        pull = (m * p.gravity_m_s2 + 2.0 * math.pi * r * p.liquid.surface_tension_n_m) * m / c
+
+        def on_the_way_down(y: float, v: float) -> float:
+            # < 0 when sticking is certain AND the motion is creeping (v < 2 F gap / c):
+            # the inertial part of the penetration is kept for the record
+            bound = -y * pull
+            return max(m * v - 2.0 * bound, max(m * v, bound) - loss)
+
+        return Event("no_escape", on_the_way_down, -1)
+
+    def on_the_way_up(y: float, v: float) -> float:
+        gap = -y if -y > h_r else h_r
+        return m * abs(v) - c * math.log(h_s / gap) if gap < h_s else 1.0
+
+    return Event("no_escape", on_the_way_up, -1)
 
 
 def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
@@ -273,8 +308,18 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
         elif name == "rupture":
             s_rup = setup.rupture_height_m
             events.append(Event(name, lambda y, v: y + s_rup, -1))
-        elif name == "apex":
+        elif name == "immersed":
+            # the film closes over the granule's top (x = 2R): F_t's sqrt(2R - x) kink;
+            # the segment restarts there so that no step straddles it
+            direction = 1 if segment.phase == "penetration" else -1
+            top = 2.0 * setup.radius_m - setup.origin_m(segment)
+            events.append(Event(name, lambda y, v: y - top, direction))
+        elif name == "no_escape":
+            events.append(_no_escape_event(setup, segment))
+        elif name == "apex":  # the upward motion ends (v: - -> +)
             events.append(Event(name, lambda y, v: v, 1))
+        elif name == "reversal":  # the downward motion ends (v: + -> -)
+            events.append(Event(name, lambda y, v: v, -1))
         else:  # pragma: no cover - the table above is closed
             raise KeyError(name)
     return events

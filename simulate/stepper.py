@@ -39,6 +39,8 @@ P = (
     (0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423),
 )
 
+P_MATRIX = np.array(P)
+
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 
 Acceleration = Callable[[float, float], float]
@@ -69,15 +71,17 @@ class SegmentRun:
 
     ``t_start[i]``, ``h[i]``, ``y0[i]``, ``v0[i]`` and the quartic coefficients
     ``qy[i]``, ``qv[i]`` describe step i: y(t_start + σ h) = y0 + h Σ_j qy[i][j] σ^(j+1).
-    The last step may end early (at an event): ``t_end`` is the segment's end.
+    The last step may end early (at an event): ``t_end`` is the segment's end. Only the
+    stages ``ky``, ``kv`` are kept during the integration; the coefficients are made from
+    them when asked for (Q = K P, one matrix product per segment).
     """
 
     t_start: list[float] = field(default_factory=list)
     h: list[float] = field(default_factory=list)
     y0: list[float] = field(default_factory=list)
     v0: list[float] = field(default_factory=list)
-    qy: list[tuple[float, float, float, float]] = field(default_factory=list)
-    qv: list[tuple[float, float, float, float]] = field(default_factory=list)
+    ky: list[tuple[float, ...]] = field(default_factory=list)
+    kv: list[tuple[float, ...]] = field(default_factory=list)
     t_end: float = 0.0
     y_end: float = 0.0
     v_end: float = 0.0
@@ -87,6 +91,16 @@ class SegmentRun:
     nsteps: int = 0
     nrejected: int = 0
     h_last: float = 0.0
+
+    @property
+    def qy(self) -> np.ndarray:
+        """Dense-output coefficients of y, shape (n_steps, 4)."""
+        return np.asarray(self.ky, dtype=float).reshape(-1, 6) @ P_MATRIX
+
+    @property
+    def qv(self) -> np.ndarray:
+        """Dense-output coefficients of v, shape (n_steps, 4)."""
+        return np.asarray(self.kv, dtype=float).reshape(-1, 6) @ P_MATRIX
 
 
 def dense_increment(q: np.ndarray, sigma: np.ndarray) -> np.ndarray:
@@ -163,10 +177,9 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
             h *= max(MIN_FACTOR, SAFETY * err**-0.2)
             rejected_last = True
             continue
-        qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
         run.nsteps += 1
         t_new = t + h
-        hit = _first_event(events, g_old, y, v, h, qy, qv, y_new, v_new)
+        hit = _first_event(events, g_old, y, v, h, ky, kv, y_new, v_new)
         if hit is not None:
             index, sigma, g_old_event = hit
             ev = events[index]
@@ -179,24 +192,24 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
                     h = sigma * h_full
                     y_new, v_new, _, _, _, ky, kv = _dp_step(acc, y, v, a1, h)
                     run.nfev += 6
-                    qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
                     g_end = ev.func(y_new, v_new)
                     if _crossed(g_old_event, g_end, ev.direction) or g_end == g_full:
                         break
                     sigma += (1.0 - sigma) * g_end / (g_end - g_full)
                 sigma_end = 1.0
                 if _crossed(g_old_event, g_end, ev.direction) and g_end != 0.0:
-                    sigma_end = _locate(ev, y, v, h, qy, qv)
+                    sigma_end = _locate(ev, y, v, h, ky, kv)
+                    qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
                     y_new, v_new = _dense(y, h, qy, sigma_end), _dense(v, h, qv, sigma_end)
             else:
                 sigma_end = 1.0
-            _store(run, t, h, y, v, qy, qv)
+            _store(run, t, h, y, v, ky, kv)
             run.t_end, run.y_end, run.v_end = t + sigma_end * h, y_new, v_new
             run.event = ev.name
             run.status = "event"
             run.h_last = h
             return run
-        _store(run, t, h, y, v, qy, qv)
+        _store(run, t, h, y, v, ky, kv)
         # step control: the standard factor, and Gustafsson's predictive one (as in Hairer's
         # RADAU5), whichever is smaller; the latter follows a step size that keeps
         # shrinking (the 1/gap lubrication approach) instead of growing into rejections
@@ -250,14 +263,14 @@ def _dense_coefficients(k: tuple[float, ...]) -> tuple[float, float, float, floa
                  + k7 * P[5][j] for j in range(4))  # type: ignore[return-value]
 
 
-def _store(run: SegmentRun, t: float, h: float, y: float, v: float,
-           qy: tuple[float, float, float, float], qv: tuple[float, float, float, float]) -> None:
+def _store(run: SegmentRun, t: float, h: float, y: float, v: float, ky: tuple[float, ...],
+           kv: tuple[float, ...]) -> None:
     run.t_start.append(t)
     run.h.append(h)
     run.y0.append(y)
     run.v0.append(v)
-    run.qy.append(qy)
-    run.qv.append(qv)
+    run.ky.append(ky)
+    run.kv.append(kv)
 
 
 def _crossed(g0: float, g1: float, direction: int) -> bool:
@@ -269,9 +282,11 @@ def _crossed(g0: float, g1: float, direction: int) -> bool:
     return g0 * g1 <= 0.0 and g0 != 0.0
 
 
-def _locate(ev: Event, y: float, v: float, h: float, qy: tuple[float, float, float, float],
-            qv: tuple[float, float, float, float]) -> float:
+def _locate(ev: Event, y: float, v: float, h: float, ky: tuple[float, ...],
+            kv: tuple[float, ...]) -> float:
     """σ in [0, 1] of the event's zero on the step's dense output (Brent's method)."""
+    qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
+
     def g_of_sigma(s: float) -> float:
         return ev.func(_dense(y, h, qy, s), _dense(v, h, qv, s))
 
@@ -281,8 +296,7 @@ def _locate(ev: Event, y: float, v: float, h: float, qy: tuple[float, float, flo
 
 
 def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float, h: float,
-                 qy: tuple[float, float, float, float], qv: tuple[float, float, float, float],
-                 y_new: float, v_new: float) -> tuple[int, float, float] | None:
+                 ky: tuple[float, ...], kv: tuple[float, ...], y_new: float, v_new: float) -> tuple[int, float, float] | None:
     """Earliest event crossed in the step: (index, σ in (0, 1], g at the step start).
 
     Updates ``g_old`` to the values at the step end.
@@ -294,7 +308,7 @@ def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float
         g_old[i] = g_new
         if not _crossed(g0, g_new, ev.direction):
             continue
-        sigma = 1.0 if g_new == 0.0 else _locate(ev, y, v, h, qy, qv)
+        sigma = 1.0 if g_new == 0.0 else _locate(ev, y, v, h, ky, kv)
         if best is None or sigma < best[1]:
             best = (i, sigma, g0)
     return best

@@ -1,0 +1,125 @@
+"""Fused float-only accelerations of the segments: the integrator's hot loop.
+
+:func:`simulate.phases.force_terms` gives every force as its own function of
+:mod:`simulate.forces` (the energy ledger needs them one by one, on arrays). Calling five
+of them per right-hand side evaluation costs 3-6 µs in Python; the closures here evaluate
+the same sums in one function with the constants bound (0.5-1.5 µs). They are the same
+formulas, rearranged for floats; ``tests/simulate/test_sim_fused.py`` checks that they
+agree with the sum of the per-force functions to rounding on every segment.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from simulate.phases import ImpactSetup, SegmentSpec
+
+Acceleration = Callable[[float, float], float]
+
+
+def fused_acceleration(setup: ImpactSetup, segment: SegmentSpec) -> Acceleration:
+    """a(y, v) of the segment in one closure (m/s^2); y is the segment's local position."""
+    active = {name for name in segment.forces if setup.enabled(name)}
+    m, g = setup.mass_kg, setup.params.gravity_m_s2
+    inv_m = 1.0 / m
+    weight = m * g if "gravity" in active else 0.0
+    if segment.phase == "contact":
+        return _contact(setup, segment, active, weight, inv_m)
+    if segment.phase == "bridge":
+        return _bridge(setup, active, weight, inv_m)
+    return _film(setup, segment, active, weight, inv_m)
+
+
+def _contact(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight: float,
+             inv_m: float) -> Acceleration:
+    k = setup.stiffness_n_m1_5 * inv_m if "contact_elastic" in active else 0.0
+    c = setup.damping_n_s_m1_25 * inv_m if "contact_damping" in active else 0.0
+    liquid = active & {"buoyancy", "drag"}
+    if liquid:  # wet contact: the film's buoyancy and drag act on as well
+        film = _film(setup, segment, liquid | (active & {"gravity"}), weight, inv_m)
+
+        def wet(y: float, v: float) -> float:
+            if y <= 0.0:
+                return film(y, v)
+            q = y**0.25
+            return film(y, v) - (k * y * q + c * v) * q
+
+        return wet
+    gravity_accel = weight * inv_m
+
+    def dry(y: float, v: float) -> float:
+        if y <= 0.0:
+            return gravity_accel
+        q = y**0.25
+        return gravity_accel - (k * y * q + c * v) * q
+
+    return dry
+
+
+def _bridge(setup: ImpactSetup, active: set[str], weight: float, inv_m: float) -> Acceleration:
+    geo = setup.bridge
+    assert geo is not None
+    liq = setup.params.liquid
+    const = weight
+    if "surface_tension" in active:
+        const += geo.surface_tension_force()
+    if "liquid_gravity" in active:
+        const += liq.density_kg_m3 * setup.params.gravity_m_s2 * setup.carried_volume_m3
+    if "capillary_pressure" not in active:
+        return lambda y, v: const * inv_m
+    a, th, r = geo.wetted_angle_rad, geo.contact_angle_rad, geo.radius_m
+    offset = r * (1.0 - math.cos(a))
+    inv_den = 1.0 / (math.cos(th + a) + math.cos(geo.film_angle_rad))
+    wetted, shrink = r * math.sin(a), 1.0 - math.sin(th + a)
+    pressure = geo.surface_tension_n_m * math.pi * wetted * wetted
+
+    def acc(y: float, v: float) -> float:
+        r1 = (offset - y) * inv_den  # s = -y
+        r2 = wetted - r1 * shrink
+        return (const + pressure * (1.0 / r1 - 1.0 / r2)) * inv_m
+
+    return acc
+
+
+def _film(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight: float,
+          inv_m: float) -> Acceleration:
+    p = setup.params
+    liq = p.liquid
+    r, g = setup.radius_m, p.gravity_m_s2
+    origin = setup.origin_m(segment)
+    two_r = 2.0 * r
+    theta = liq.advancing_angle_rad if segment.phase == "penetration" else liq.receding_angle_rad
+    if segment.phase == "contact":
+        active = active - {"surface_tension", "lubrication"}
+    buoy = liq.density_kg_m3 * g * math.pi / 3.0 if "buoyancy" in active else 0.0
+    tension = 2.0 * math.pi * r * liq.surface_tension_n_m if "surface_tension" in active else 0.0
+    sin_t, cos_t = math.sin(theta), math.cos(theta)
+    d = two_r
+    drag_k = (math.pi / 8.0) * liq.density_kg_m3 * d * d / (r * r) if "drag" in active else 0.0
+    drag_a = 24.0 * liq.viscosity_pa_s / (liq.density_kg_m3 * d)
+    drag_b = 4.0 * math.sqrt(liq.viscosity_pa_s / (liq.density_kg_m3 * d))
+    lub = 6.0 * math.pi * liq.viscosity_pa_s * r * r if "lubrication" in active else 0.0
+    inv_r = 1.0 / r
+
+    def acc(y: float, v: float) -> float:
+        x = origin + y
+        total = weight
+        if x > 0.0:
+            hc = x if x < two_r else two_r
+            total -= buoy * hc * hc * (3.0 * r - hc)
+            if hc < two_r:
+                cos_a = 1.0 - hc * inv_r
+                sin_a = math.sqrt(1.0 - cos_a * cos_a)
+                total += tension * sin_a * (sin_t * cos_a + cos_t * sin_a)
+            ha = x if x < r else r
+            speed = abs(v)
+            total -= drag_k * ha * (two_r - ha) * (drag_a + drag_b * math.sqrt(speed)
+                                                   + 0.4 * speed) * v
+        if lub:
+            total += lub * v / y  # y = -gap
+        return total * inv_m
+
+    return acc
