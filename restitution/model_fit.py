@@ -264,14 +264,22 @@ def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], 
     values = {p.name: float(p.from_fit_space(v)) for p, v in zip(specs, z)}
     stderr = _stderr(solution.jac, solution.fun, specs, z)
     n_cond = len(conditions)
+    at_bound = []
+    for p, v in zip(specs, z):
+        lo, hi = p.to_fit_space(p.lower), p.to_fit_space(p.upper)
+        if min(v - lo, hi - v) <= 1e-6 * (hi - lo):
+            at_bound.append(p.name)
+    notes = ("" if all(map(math.isfinite, stderr.values())) else
+             "; not all parameters are identifiable from these data")
+    if at_bound:
+        notes += f"; at a bound of its range (uncertainty not meaningful): {', '.join(at_bound)}"
     return ModelFit(
         names=names, values=values, stderr=stderr, start=start_si, params=trial_params(z),
         chi2_before=float(r0 @ r0), chi2_after=float(solution.fun @ solution.fun),
         rms_e_n_before=float(np.sqrt(np.mean((r0[:n_cond] * sigma_e) ** 2))),
         rms_e_n_after=float(np.sqrt(np.mean((solution.fun[:n_cond] * sigma_e) ** 2))),
         n_residuals=int(solution.fun.size), success=bool(solution.success),
-        message=str(solution.message) + ("" if all(map(math.isfinite, stderr.values())) else
-                                         "; not all parameters are identifiable from these data"),
+        message=str(solution.message) + notes,
         nfev=int(solution.nfev),
     )
 

@@ -261,13 +261,18 @@ def _compare_summary(table: pd.DataFrame) -> str:
 
 
 def _fit_summary(fit: dict) -> str:
+    def number(value: object, fmt: str) -> str:
+        return format(value, fmt) if isinstance(value, (int, float)) else "n/a"
+
     values = ", ".join(
-        f"{html.escape(name)} = {entry['value']:.4g} ± {entry['stderr']:.2g} {html.escape(entry['unit'])}"
+        f"{html.escape(name)} = {number(entry.get('value'), '.4g')} ± "
+        f"{number(entry.get('stderr'), '.2g')} {html.escape(str(entry.get('unit', '')))}"
         for name, entry in fit.get("fitted", {}).items())
     return (f"Model fitted by least squares: {values}; rms e_n residual "
-            f"{fit['rms_e_n_before']:.4f} &rarr; {fit['rms_e_n_after']:.4f} "
-            f"(chi2 {fit['chi2_before']:.3g} &rarr; {fit['chi2_after']:.3g}). "
-            "The table shows the fitted model.")
+            f"{number(fit.get('rms_e_n_before'), '.4f')} &rarr; "
+            f"{number(fit.get('rms_e_n_after'), '.4f')} (chi2 {number(fit.get('chi2_before'), '.3g')}"
+            f" &rarr; {number(fit.get('chi2_after'), '.3g')}). {html.escape(str(fit.get('message', '')))}"
+            " The table shows the fitted model.")
 
 
 def _figures_body(paths: list[Path], *, thumbnail: bool) -> str:

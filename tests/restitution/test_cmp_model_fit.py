@@ -140,3 +140,12 @@ def test_a_parameter_the_data_cannot_see_is_reported_unidentifiable() -> None:
                     simulator=lubrication_model)
     assert math.isnan(fit.stderr["contact_angle_advancing"])
     assert "not all parameters are identifiable" in fit.message
+
+
+def test_a_fit_stopped_by_a_bound_says_so() -> None:
+    base = ImpactParams.paper_default()
+    beyond = base.replace(lubrication_cutoff_m=150e-6)  # outside the 0.01-100 um range
+    fit = fit_model(_measured(beyond), base, ["cutoff_gap"], condition_columns=COLUMNS,
+                    simulator=lubrication_model)
+    assert fit.values["cutoff_gap"] == pytest.approx(FITTABLE["cutoff_gap"].upper, rel=1e-5)
+    assert "at a bound of its range" in fit.message
