@@ -58,10 +58,14 @@ def _render(n_drops: int) -> list[Path]:
     return paths
 
 
-def _timed(func, *args) -> float:
-    start = time.perf_counter()
-    func(*args)
-    return time.perf_counter() - start
+def _timed(func, *args, repeat: int = 1) -> float:
+    """Best wall time of ``repeat`` calls (the machine is shared: the minimum is the least disturbed)."""
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        func(*args)
+        best = min(best, time.perf_counter() - start)
+    return best
 
 
 def _decode_all(paths: list[Path], jobs: int) -> None:
@@ -92,15 +96,15 @@ def main() -> None:
     args = parser.parse_args()
     paths = _render(args.drops)
     rows = []
-    floor_serial = _timed(_decode_all, paths, 1)
+    _decode_all(paths[:4], 1)  # warm-up: imports and the page cache, not timed
+    floor_serial = _timed(_decode_all, paths, 1, repeat=3)
     rows.append(("decode only, serial", floor_serial))
-    floor = _timed(_decode_all, paths, args.jobs)
+    floor = _timed(_decode_all, paths, args.jobs, repeat=3)
     rows.append((f"decode only, {args.jobs} processes (floor)", floor))
-    start = time.perf_counter()
     drops = _process(paths, args.jobs, figures=False)
-    t_process = time.perf_counter() - start
+    t_process = _timed(_process, paths, args.jobs, False, repeat=3)
     rows.append((f"process --jobs {args.jobs} --no-figures", t_process))
-    t_figures = _timed(_process, paths, args.jobs, True)
+    t_figures = _timed(_process, paths, args.jobs, True, repeat=2)
     rows.append((f"process --jobs {args.jobs} (with figures)", t_figures))
     table = pd.DataFrame(rows, columns=["run", "wall_s"])
     table["ratio_to_floor"] = table["wall_s"] / floor
@@ -120,7 +124,7 @@ def main() -> None:
         "",
         f"{len(paths)} AVI recordings of the paper case (200 um, 4.5 mPa s, 2.36 m/s), "
         f"{args.jobs} worker processes on a {__import__('os').cpu_count()}-core machine shared "
-        "with other work; one run, times are wall-clock.",
+        "with other work; one run, wall-clock, best of 3 (figures: best of 2).",
         "",
         "| run | wall (s) | ratio to floor | per drop (ms) |",
         "| --- | ---: | ---: | ---: |",

@@ -30,7 +30,9 @@ _GREEN, _RED, _BLUE, _YELLOW = (0, 200, 0), (0, 0, 255), (255, 128, 0), (0, 220,
 
 def _save(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    # fast zlib level: per-drop figures are many, and level 6 costs ~40 % of a figure's time
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png",
+                                                      pil_kwargs={"compress_level": 1}))
 
 
 def _fit_curve(fit: FlightFit, t_from: float, t_to: float) -> tuple[np.ndarray, np.ndarray]:
@@ -56,7 +58,8 @@ def save_velocity_curve(kin: Kinematics, fit: ImpactFit, path: Path, *, title: s
     -------
     Path
     """
-    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    fig = Figure(figsize=(6.4, 4.2))
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.12, top=0.92)  # fixed: layout engines redraw
     ax = fig.add_subplot()
     table = kin.table
     ax.plot(table["x_m"] * 1e3, table["v_m_s"], ".-", color="0.55", lw=0.8, ms=3, label="measured (smoothed)")
