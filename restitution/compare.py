@@ -25,6 +25,7 @@ import pandas as pd
 from restitution.batch import condition_columns as batch_condition_columns
 from restitution.errors import RestitutionError
 from restitution.outputs import write_json, write_table
+from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 from simulate.sweep import sticking_thickness
 
@@ -54,14 +55,8 @@ COMPARE_COLUMNS = (
     "stuck_fraction", "stuck_sim", "sim_status", "sim_message",
 )
 
+#: ``ImpactParams -> SimulationResult``; :func:`simulate.integrate.simulate_impact` by default
 Simulator = Callable[[ImpactParams], "SimulationResult"]
-
-
-def default_simulator() -> Simulator:
-    """The paper's force balance, :func:`simulate.integrate.simulate_impact` (imported lazily)."""
-    from simulate.integrate import simulate_impact
-
-    return simulate_impact
 
 
 class CompareError(RestitutionError):
@@ -265,7 +260,7 @@ def measured_conditions(drops: pd.DataFrame, stats: pd.DataFrame) -> tuple[pd.Da
 
 
 def compare_conditions(drops: pd.DataFrame, stats: pd.DataFrame, settings: CompareSettings, *,
-                       simulator: Simulator | None = None,
+                       simulator: Simulator = simulate_impact,
                        progress: Callable[[int], None] | None = None) -> pd.DataFrame:
     """Simulate every measured condition and put measured and simulated side by side.
 
@@ -292,7 +287,6 @@ def compare_conditions(drops: pd.DataFrame, stats: pd.DataFrame, settings: Compa
         ``sim_status`` / ``sim_message`` of the simulation.
     """
     table, columns = measured_conditions(drops, stats)
-    simulator = simulator or default_simulator()
     rows = []
     for _, row in table.iterrows():
         params = params_for_condition(
@@ -357,7 +351,7 @@ STICKING_SEARCH_MAX_M = 3e-3
 
 
 def layer_sweeps(table: pd.DataFrame, settings: CompareSettings, *, n_points: int = 30,
-                 simulator: Simulator | None = None,
+                 simulator: Simulator = simulate_impact,
                  progress: Callable[[int], None] | None = None) -> pd.DataFrame:
     """Simulated e_n and energy parts vs layer thickness for every liquid of a compare table.
 
@@ -393,7 +387,6 @@ def layer_sweeps(table: pd.DataFrame, settings: CompareSettings, *, n_points: in
     """
     if n_points < 2:
         raise ValueError(f"n_points must be >= 2 for a curve, got {n_points}")
-    simulator = simulator or default_simulator()
     group_columns = [c for c in CURVE_GROUP_COLUMNS if c in table.columns]
     wet = table[table["layer_thickness_mm"] > 0]
     curves_of = wet if len(wet) else table  # a dry wall has no liquid: it starts every curve

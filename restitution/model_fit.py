@@ -30,8 +30,9 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from restitution.compare import CompareError, Simulator, default_simulator, params_for_condition
+from restitution.compare import CompareError, Simulator, params_for_condition
 from restitution.outputs import write_json
+from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 
 #: z value of the 95 % two-sided interval used to turn stats.csv's CI into a standard error
@@ -178,7 +179,7 @@ def validate_fit_names(names: Sequence[str]) -> tuple[str, ...]:
 
 def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], *,
               condition_columns: Sequence[str], use_measured_rupture: bool = True,
-              simulator: Simulator | None = None,
+              simulator: Simulator = simulate_impact,
               progress: Callable[[int], None] | None = None) -> ModelFit:
     """Fit the chosen open parameters to measured per-condition results by least squares.
 
@@ -207,7 +208,6 @@ def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], 
     ModelFit
     """
     names = validate_fit_names(names)
-    simulator = simulator or default_simulator()
     if measured.empty:
         raise CompareError("no measured condition to fit")
     if "rupture_constant" in names and base.rupture.rule != "film_withdrawal":
