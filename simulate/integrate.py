@@ -147,9 +147,10 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
     if ruptured and math.isnan(rupture_t):
         rupture_t = surface_t  # the bridge could not form at all (toroidal limit 0)
     residual = float(balance[-1]["residual_j"]) if balance else 0.0
-    message = failure or (STATUS_MESSAGES[status] + (
-        f" ({records[-1].run.event or records[-1].run.status} in {records[-1].spec.name})"
-        if stuck else ""))
+    detail = f"{records[-1].run.event or records[-1].run.status} in {records[-1].spec.name}"
+    if not stuck:
+        detail = "the granule left the dry wall" if setup.dry else "the bridge ruptured"
+    message = failure or f"{STATUS_MESSAGES[status]} ({detail})"
     return SimulationResult(
         params=params, e_n=v_rebound / v_impact, stuck=stuck, v_impact_m_s=v_impact,
         v_rebound_m_s=v_rebound,

@@ -349,6 +349,15 @@ class ImpactParams:
             top[group] = dataclasses.replace(base, **fields)
         return dataclasses.replace(self, **top)
 
+    def value_of(self, name: str) -> Any:
+        """The value of a parameter by any name :meth:`replace` accepts."""
+        if name in _TOP_FIELDS:
+            return getattr(self, name)
+        if name not in _FLAT_NAMES:
+            raise ValueError(f"ImpactParams.value_of: unknown parameter `{name}`")
+        group, field_name = _FLAT_NAMES[name]
+        return getattr(getattr(self, group), field_name)
+
     def flat(self) -> dict[str, Any]:
         """All parameters as a flat ``<group>_<field>`` dict (for tables and JSON)."""
         out: dict[str, Any] = {"impact_velocity_m_s": self.impact_velocity_m_s,

@@ -19,7 +19,7 @@ from simulate.params import ImpactParams
 from simulate.stepper import dense_increment
 
 STATUS_MESSAGES = {
-    0: "the bridge ruptured (or the dry granule left the wall): rebound",
+    0: "rebound",
     1: "the granule stuck",
     -1: "integration failed",
 }

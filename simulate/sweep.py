@@ -87,7 +87,7 @@ def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
     items = list(items)
     if processes == 1 or len(items) < min_parallel:
         out: list[Any] = []
-        for item in tqdm(items, desc=desc, disable=not progress, unit="impact"):
+        for item in tqdm(items, desc=desc, disable=not progress, unit="item"):
             out.extend(func([item]))
         return out
     n_chunks = min(len(items), processes * 8)
@@ -95,7 +95,7 @@ def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
     chunks = [items[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
     results: list[list[Any]] = [[] for _ in chunks]
     with _pool(processes) as pool, tqdm(total=len(items), desc=desc, disable=not progress,
-                                        unit="impact") as bar:
+                                        unit="item") as bar:
         futures = {pool.submit(func, chunk): i for i, chunk in enumerate(chunks)}
         for future in as_completed(futures):
             i = futures[future]

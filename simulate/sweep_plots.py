@@ -1,0 +1,97 @@
+"""Figures of sweeps in the style of the paper: Fig 11 (e_n vs h_s), Fig 12 (energy parts
+vs h_s) and Fig 9 (sticking thickness vs viscosity). Lab units on the axes only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+#: energy parts of Fig 12: column -> legend label
+ENERGY_PARTS = {
+    "dissipated_lubrication_j": "E_vis (lubrication)",
+    "dissipated_contact_damping_j": "E_c,d (contact damping)",
+    "dissipated_drag_j": "E_D (drag)",
+    "dissipated_surface_tension_j": "E_t (surface tension)",
+    "dissipated_capillary_pressure_j": "E_cap (capillary pressure)",
+    "dissipated_contact_elastic_j": "E_c,el (elastic, not returned)",
+    "dissipated_buoyancy_j": "E_b (buoyancy)",
+    "dissipated_liquid_gravity_j": "E_l,g (carried liquid)",
+    "potential_gain_j": "ΔE_mgh,br",
+}
+
+
+def _groups(table: pd.DataFrame, x: str) -> list[tuple[str, pd.DataFrame]]:
+    others = [c for c in table.columns[: list(table.columns).index("e_n")] if c != x]
+    if not others:
+        return [("", table)]
+    return [(", ".join(f"{c}={v:g}" for c, v in zip(others, np.atleast_1d(key), strict=True)),
+             group) for key, group in table.groupby(others)]
+
+
+def plot_restitution_vs_layer(table: pd.DataFrame, path: Path) -> Path:
+    """Fig 11 style: e_n against the layer thickness (µm), one line per other setting."""
+    fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    for label, group in _groups(table, "layer_thickness_m"):
+        ax.plot(group["layer_thickness_m"] * 1e6, group["e_n"], marker=".", label=label or None)
+    ax.set_xlabel("layer thickness h_s (µm)")
+    ax.set_ylabel("restitution coefficient e_n")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    ax.set_title("simulated e_n vs layer thickness (cf. paper Fig 11)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_energy_vs_layer(table: pd.DataFrame, path: Path) -> Path:
+    """Fig 12 style: impact kinetic energy and its dissipated parts (µJ) against h_s (µm)."""
+    first = _groups(table, "layer_thickness_m")[0][1].sort_values("layer_thickness_m")
+    h_um = first["layer_thickness_m"] * 1e6
+    fig, ax = plt.subplots(figsize=(8.0, 4.2))
+    ax.plot(h_um, first["kinetic_impact_j"] * 1e6, "k-", lw=2, label="E_kin (impact)")
+    ax.plot(h_um, first["dissipated_total_j"] * 1e6, "k--", label="E_diss,tot")
+    for column, label in ENERGY_PARTS.items():
+        if column in first and np.nanmax(np.abs(first[column].fillna(0.0))) > 0.0:
+            ax.plot(h_um, first[column].fillna(0.0) * 1e6, marker=".", label=label)
+    ax.set_xlabel("layer thickness h_s (µm)")
+    ax.set_ylabel("energy (µJ)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_title("energy parts vs layer thickness (cf. paper Fig 12)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_sticking_thickness(table: pd.DataFrame, path: Path) -> Path:
+    """Fig 9 style: sticking thickness h_st (µm) against viscosity (mPa s)."""
+    fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    others = [c for c in table.columns if c not in ("viscosity_pa_s", "sticking_thickness_m")]
+    groups = [("", table)] if not others else [
+        (", ".join(f"{c}={v:g}" for c, v in zip(others, np.atleast_1d(k), strict=True)), g)
+        for k, g in table.groupby(others)]
+    for label, group in groups:
+        group = group.sort_values("viscosity_pa_s")
+        ax.plot(group["viscosity_pa_s"] * 1e3, group["sticking_thickness_m"] * 1e6, marker="o",
+                label=label or None)
+    ax.set_xscale("log")
+    ax.set_xlabel("viscosity η (mPa s)")
+    ax.set_ylabel("sticking thickness h_st (µm)")
+    ax.grid(alpha=0.3, which="both")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    ax.set_title("simulated sticking thickness (cf. paper Fig 9)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
