@@ -95,3 +95,20 @@ def test_process_and_stats_errors_are_messages(tmp_path: Path) -> None:
     assert no_drops.exit_code == 1 and "drops.csv not found" in no_drops.output
     for result in (missing, bad_fps, no_drops):
         assert "Traceback" not in result.output
+
+
+def test_dask_scheduler_runs_the_same_tasks(recordings: Path, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    from restitution.batch import ProcessSettings, process_recordings
+
+    settings = ProcessSettings(figures=False)
+    local = process_recordings([recordings], tmp_path / "local", settings).drops
+    # in-process workers (processes=False) see the patched tracker, like a cluster sees the files
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        remote = process_recordings([recordings], tmp_path / "dask", settings,
+                                    scheduler=cluster.scheduler_address).drops
+    assert remote["video"].tolist() == local["video"].tolist()
+    assert remote["status"].tolist() == local["status"].tolist()
+    np.testing.assert_allclose(remote["e_n"].to_numpy(float), local["e_n"].to_numpy(float), equal_nan=True)
+    assert json.loads((tmp_path / "dask" / "run.json").read_text())["scheduler"] == cluster.scheduler_address

@@ -124,7 +124,8 @@ def _check_against_truth(drops: pd.DataFrame, truth: pd.DataFrame) -> None:
 
 @pytest.mark.parametrize("condition", list(SIMULATED))
 def test_simulated_drops_fast_subset(tmp_path: Path, condition: str) -> None:
-    drops, truth = _simulated_batch(tmp_path, condition, n_drops=2)
+    # two local worker processes here: the --jobs path with the real tracker
+    drops, truth = _simulated_batch(tmp_path, condition, n_drops=2, jobs=2 if condition == "thin" else 1)
     _check_against_truth(drops, truth)
 
 
