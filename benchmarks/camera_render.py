@@ -8,10 +8,11 @@ run and per drop:
 * render: the frames (timeline, exposure instants, boxes, blur, sensor noise),
 * write: the MJPEG AVI and its sidecar/truth files,
 * decode: reading the written AVI back with OpenCV (the floor any consumer pays),
-* naive render: the same frames rendered the straightforward way, every exposure instant
-  over the whole frame (no moving box, no static cache), on the first 12 frames.
+* box vs naive: the scene maps of the first 40 frames of drop 0, rendered as the camera does
+  (moving boxes over a cached static scene) and the straightforward way (every exposure
+  instant composed over the whole frame), on the same instants.
 
-It reports render / decode and naive / render as ratios, and the time for 50 drops.
+It reports render / decode and naive / box as ratios, and the time for 50 drops.
 Writes benchmarks/results/camera_render.{md,csv,png}.
 
 Run:  /work/venv/bin/python benchmarks/camera_render.py [--drops 10]
@@ -30,7 +31,7 @@ import pandas as pd
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
-NAIVE_FRAMES = 12
+NAIVE_FRAMES = 40
 
 CONDITIONS = {
     "dry": {"layer_thickness_m": 0.0},
@@ -52,8 +53,12 @@ def _decode(path: Path) -> int:
     return n
 
 
-def _naive(drop_spec, motion, camera, seed: int) -> float:
-    """Seconds for NAIVE_FRAMES frames with every instant rendered over the whole frame."""
+def _box_vs_naive(drop_spec, motion, camera, seed: int) -> tuple[float, float]:
+    """Seconds for the transmission maps of the first NAIVE_FRAMES frames: boxes vs whole frame.
+
+    Both paths see the same exposure instants; the naive one composes every instant over the
+    whole frame (no moving box, no static cache). Sensor noise is left out of both.
+    """
     from simulate import camera_compose as cc
     from simulate.camera_render import SceneGeometry, SceneRenderer
     from simulate.camera_timeline import DropTimeline
@@ -62,24 +67,26 @@ def _naive(drop_spec, motion, camera, seed: int) -> float:
                              wall_row_px=camera.wall_row_px,
                              surface_row_px=camera.wall_row_px
                              - drop_spec.layer_thickness_m / camera.m_per_px)
-    start = time.perf_counter()
     renderer = SceneRenderer(camera, geometry, seed)
     timeline = DropTimeline(motion, drop_spec.v_impact_m_s, drop_spec.gravity_m_s2)
     composer = cc._Composer(timeline, drop_spec, camera, renderer)
     t0 = -(camera.approach_frames - 0.5) / camera.fps
+    exposures = [composer.instants(t + cc._exposure_offsets(composer, t, camera))
+                 for t in t0 + np.arange(NAIVE_FRAMES) / camera.fps]
+    start = time.perf_counter()
+    for instants in exposures:
+        renderer.transmission(instants)
+    t_box = time.perf_counter() - start
     rows, cols = renderer._rows, renderer._cols
     flat = renderer._film_factor(rows, np.zeros_like(cols))
     static = renderer.static.astype(np.float64)
-    rng = np.random.default_rng(seed)
-    for i in range(NAIVE_FRAMES):
-        t_mid = t0 + i / camera.fps
-        instants = composer.instants(t_mid + cc._exposure_offsets(composer, t_mid, camera))
+    start = time.perf_counter()
+    for instants in exposures:
         mean = np.zeros((camera.rows, camera.cols))
         for k in range(len(instants.row_px)):
             mean += renderer._instant(instants, k, rows, cols, static, flat)
-        frame = renderer._blur(mean / len(instants.row_px))
-        renderer.expose(frame, i / camera.fps, 0.0, rng)
-    return time.perf_counter() - start
+        renderer._blur(mean / len(instants.row_px))
+    return t_box, time.perf_counter() - start
 
 
 def run(n_drops: int) -> pd.DataFrame:
@@ -116,8 +123,7 @@ def run(n_drops: int) -> pd.DataFrame:
                     spec = DropSpec(radius_m=params.granule.radius_m,
                                     layer_thickness_m=params.layer.thickness_m,
                                     v_impact_m_s=params.impact_velocity_m_s)
-                    t_naive = _naive(spec, result, camera, seed=k)
-                    row["naive_per_frame_s"] = t_naive / NAIVE_FRAMES
+                    row["box_s"], row["naive_s"] = _box_vs_naive(spec, result, camera, seed=k)
                 rows.append(row)
     return pd.DataFrame(rows)
 
@@ -133,8 +139,7 @@ def summarise(table: pd.DataFrame) -> pd.DataFrame:
     })
     out["render_per_frame_ms"] = out["render_ms"] / out["frames_per_drop"]
     out["render_over_decode"] = out["render_ms"] / out["decode_ms"]
-    out["naive_over_render_per_frame"] = 1e3 * g["naive_per_frame_s"].mean() / out[
-        "render_per_frame_ms"]
+    out["naive_over_box"] = g["naive_s"].sum() / g["box_s"].sum()
     out["s_for_50_drops"] = 50 * (out["simulate_ms"] + out["render_ms"] + out["write_ms"]) / 1e3
     return out
 
@@ -152,9 +157,9 @@ def main() -> None:
         "",
         f"{args.drops} drops per condition with scatter, default camera (512 x 256 px, 8-bit,"
         " 50 us shutter), one process, measured in one run by benchmarks/camera_render.py.",
-        "Ratios are within this run; `naive` renders every exposure instant over the whole",
-        f"frame (no moving box, no static cache), timed on the first {NAIVE_FRAMES} frames of"
-        " drop 0.",
+        "Ratios are within this run. `naive_over_box`: the scene maps of the first",
+        f"{NAIVE_FRAMES} frames of drop 0 composed over the whole frame at every exposure instant,",
+        "over the same maps rendered in moving boxes on a cached static scene.",
         "",
     ]
     lines.append("```\n" + summary.round(3).to_string() + "\n```")

@@ -132,6 +132,12 @@ def _window(rows: np.ndarray, cols: np.ndarray, row: float, col: float,
                   min(max(int(math.ceil(col + reach)) + 1 - c0, 0), cols.shape[1])))
 
 
+def _row_slice(rows: np.ndarray, low: float, high: float) -> slice:
+    """Index slice of a box's (consecutive) rows whose centres lie in [low, high]."""
+    r0, n = int(rows[0, 0]), rows.shape[0]
+    return slice(min(max(int(math.ceil(low)) - r0, 0), n), min(max(int(math.floor(high)) + 1 - r0, 0), n))
+
+
 class SceneRenderer:
     """Renders the frames of one drop: a cached static scene plus a moving box per frame.
 
@@ -296,8 +302,11 @@ class SceneRenderer:
         rest = static
         if g.wet:
             elevation = self._meniscus(s, k, cols)
-            if elevation is not None:
-                rest = rest * (self._film_factor(rows, elevation) / flat_film)
+            if elevation is not None:  # only the rows from the raised edge to the wall change
+                band = _row_slice(rows, g.surface_row_px - float(elevation.max()) - 1.0,
+                                  g.wall_row_px + 1.0)
+                rest = rest.copy()
+                rest[band] *= self._film_factor(rows[band], elevation) / flat_film[band]
             rest = rest * self._liquid(s, k, rows, cols)
         reach = R * (1.0 + 1.5 * c.asphericity) + 2.0
         mirror_row = 2 * g.surface_row_px - row
@@ -387,17 +396,22 @@ class SceneRenderer:
                 fraction = np.clip((height - (top_h - length)) / length, 0.0, None)
                 cone = c.bridge_top_radius * R * np.minimum(fraction, 1.0) ** 2
                 profile = np.maximum(profile, np.where(height <= top_h, cone, 0.0))
-        coverage = interval_coverage(cols, axis - profile, axis + profile)
-        lens = np.clip(1.0 - (2.0 * (cols - axis) / np.maximum(profile, 1e-9)) ** 2, 0.0, 1.0)
-        lens = lens * np.clip((profile - 3.0) / 6.0, 0.0, 1.0)
-        liquid_t = c.liquid_transmission + c.liquid_lens_core * lens
-        factor = 1.0 - coverage * (1.0 - liquid_t)
+        factor = np.ones((rows.shape[0], cols.shape[1]))
+        wet_rows = np.flatnonzero(profile[:, 0] > 0)
+        if wet_rows.size:  # the column's own window: its rows, axis +- widest radius
+            rs = slice(wet_rows[0], wet_rows[-1] + 1)
+            cs = _window(rows, cols, 0.0, axis, float(profile.max()) + 1.0)[1]
+            radius, centres = profile[rs], cols[:, cs]
+            coverage = interval_coverage(centres, axis - radius, axis + radius)
+            lens = np.clip(1.0 - (2.0 * (centres - axis) / np.maximum(radius, 1e-9)) ** 2, 0, 1)
+            lens = lens * np.clip((radius - 3.0) / 6.0, 0.0, 1.0)
+            liquid_t = c.liquid_transmission + c.liquid_lens_core * lens
+            factor[rs, cs] = 1.0 - coverage * (1.0 - liquid_t)
         if np.isfinite(s.satellite_row_px[k]):
             radius = c.satellite_fraction * R
             window = _window(rows, cols, s.satellite_row_px[k], s.satellite_col_px[k], radius + 2)
             drop, _ = disc_coverage(rows[window[0]], cols[:, window[1]], s.satellite_row_px[k],
                                     s.satellite_col_px[k], radius)
-            factor = np.array(np.broadcast_to(factor, (rows.shape[0], cols.shape[1])))
             factor[window] *= 1.0 - drop * (1.0 - c.liquid_transmission)
         return factor
 

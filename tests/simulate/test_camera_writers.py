@@ -110,6 +110,11 @@ def test_write_drop_files_round_trip_through_tracking_io(tmp_path: Path) -> None
         assert recording.mm_per_px == pytest.approx(0.025)
         assert len(recording.frames) == len(drop.frames)
         assert np.array_equal(recording.frames[5], drop.frames[5])
+    drop8 = render_drop(params, SMALL, seed=1)
+    avi = open_recording(write_drop(drop8, tmp_path / "drop_avi", fmt="avi"))
+    assert avi.fps == pytest.approx(4000.0) and avi.fps_source == "sidecar"  # not the 30 fps
+    assert len(avi.frames) == len(drop8.frames)
+    assert np.abs(avi.frames[5].astype(int) - drop8.frames[5]).mean() < 3.0  # MJPEG, as above
     truth = pd.read_csv(tmp_path / "drop_mraw.truth.csv")
     assert tuple(truth.columns) == TRUTH_COLUMNS
     summary = json.loads((tmp_path / "drop_mraw.truth.json").read_text())
