@@ -18,9 +18,10 @@ import cv2
 import numpy as np
 
 # Error of the fit that does not average out over the edge points of one frame (interpolation
-# of the half-level crossing, the non-circular half-level contour of a motion-blurred disc):
-# 0.003-0.009 px measured on the synthetic camera, added in quadrature to the statistical part.
-SYSTEMATIC_PX = 0.01
+# of the half-level crossing, the non-circular half-level contour of a motion-blurred disc, and
+# where the centre of a slightly aspherical granule lies): 0.01-0.03 px measured on the
+# synthetic camera (1 % asphericity), added in quadrature to the statistical part.
+SYSTEMATIC_PX = 0.02
 # A fit is "lost" below this many edge points: a circle has 3 unknowns and the robust weights
 # need redundancy to find outliers.
 MIN_EDGE_POINTS = 12
@@ -219,9 +220,10 @@ def taubin_circle(rows: np.ndarray, cols: np.ndarray) -> tuple[float, float, flo
     """
     mr, mc = rows.mean(), cols.mean()
     x, y = cols - mc, rows - mr
-    z = x * x + y * y
-    mxx, myy, mxy = (x * x).mean(), (y * y).mean(), (x * y).mean()
-    mxz, myz, mzz = (x * z).mean(), (y * z).mean(), (z * z).mean()
+    xyz = np.stack([x, y, x * x + y * y])
+    moments = (xyz @ xyz.T) / rows.size  # all second moments in one product
+    mxx, myy, mxy = moments[0, 0], moments[1, 1], moments[0, 1]
+    mxz, myz, mzz = moments[0, 2], moments[1, 2], moments[2, 2]
     mz = mxx + myy
     cov_xy = mxx * myy - mxy * mxy
     a3 = 4.0 * mz
@@ -247,7 +249,7 @@ def taubin_circle(rows: np.ndarray, cols: np.ndarray) -> tuple[float, float, flo
 
 def refine_circle(
     rows: np.ndarray, cols: np.ndarray, seed: tuple[float, float, float], *,
-    shape_px: np.ndarray | None = None, n_iter: int = 6,
+    shape_px: np.ndarray | None = None, n_iter: int = 5,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Geometric circle fit: minimise the orthogonal distances with Tukey biweights.
 
@@ -261,7 +263,7 @@ def refine_circle(
         Known deviation of the outline from a circle at each point (outward positive), px:
         the fit then places the granule's own shape, not a circle.
     n_iter : int
-        Gauss-Newton iterations (converges in 2-3 from a Taubin seed).
+        Most Gauss-Newton iterations (2-3 from a Taubin seed reach the 1e-3 px step limit).
 
     Returns
     -------
@@ -293,9 +295,9 @@ def refine_circle(
         normal = jac.T @ jw
         step = np.linalg.solve(normal, -(jw.T @ resid))
         p += step
-        if np.abs(step).max() < 1e-4 or it == n_iter - 1:
+        if np.abs(step).max() < 1e-3 or it == n_iter - 1:
             break
-    # Covariance at the last linearisation (the final step is below 1e-4 px).
+    # Covariance at the last linearisation (the final step is below 1e-3 px).
     dof = max(float(w.sum()) - 3.0, 1.0)
     var = float((w * resid * resid).sum()) / dof
     cov = np.linalg.inv(normal) * var

@@ -131,7 +131,9 @@ def estimate_background(frames: np.ndarray) -> Background:
     # maximum are empty-scene samples; darker ones are covered by the granule or its shadow.
     band = np.maximum(4.0 * noise, 0.02 * top)
     keep = stack >= (top - band)[None]
-    image = np.where(keep, stack, 0.0).sum(axis=0) / np.maximum(keep.sum(axis=0), 1)
+    count = keep.sum(axis=0, dtype=np.float32)
+    np.multiply(stack, keep, out=stack)
+    image = stack.sum(axis=0) / np.maximum(count, 1.0)
     return Background(_fill_never_uncovered(image.astype(np.float32)), noise, stack.shape[0])
 
 
@@ -228,16 +230,16 @@ def find_scene_lines(background: Background, *, min_step: float = 0.08) -> Scene
 def _profile_steps(profile: np.ndarray, min_step: float) -> list[int]:
     """Rows (top-down order) just above each downward intensity step of at least ``min_step``
     in the lower three quarters of a row profile; steps closer than 3 rows merge."""
-    from scipy.ndimage import gaussian_filter1d
+    from scipy.ndimage import gaussian_filter1d, minimum_filter1d, uniform_filter1d
 
     d = np.diff(gaussian_filter1d(profile.astype(float), 1.0))
-    rows = profile.size
+    # A step: d is at its minimum within +-3 rows and sums to less than -min_step there.
+    local_min = d == minimum_filter1d(d, 7, mode="nearest")
+    fall = uniform_filter1d(d, 7, mode="nearest") * 7
+    rows = np.nonzero(local_min & (d < 0) & (fall < -min_step))[0]
     steps: list[int] = []
-    for i in range(rows // 4, rows - 1):
-        lo, hi = max(i - 3, 0), min(i + 4, rows - 1)
-        if d[i] < 0 and d[i] == d[lo:hi].min() and d[lo:hi].sum() < -min_step:
-            if steps and i - steps[-1] < 3:
-                continue
+    for i in rows[rows >= profile.size // 4].tolist():
+        if not steps or i - steps[-1] >= 3:
             steps.append(i)
     return steps
 

@@ -81,7 +81,7 @@ class TrackSettings:
 
     n_rays: int = 96
     edge_search_px: float = 7.0
-    background_frames: int = 24
+    background_frames: int = 12
     min_partial_arc: float = 0.5
     bridge_exclusion_rad: float = 0.8
     film_margin_px: float = 3.0
@@ -161,18 +161,20 @@ class _ShapeTemplate:
     def __init__(self, n_rays: int) -> None:
         self.sum = np.zeros(n_rays)
         self.count = np.zeros(n_rays)
+        self._template: np.ndarray | None = None
 
     def add(self, residuals: np.ndarray) -> None:
         ok = np.isfinite(residuals)
         self.sum[ok] += residuals[ok]
         self.count[ok] += 1
+        self._template = None
 
     def template(self) -> np.ndarray | None:
         """Mean deviation per ray (zero mean, px), or None before MIN_FRAMES whole outlines."""
-        if self.count.max() < self.MIN_FRAMES:
-            return None
-        mean = np.where(self.count > 0, self.sum / np.maximum(self.count, 1), 0.0)
-        return mean - mean[self.count > 0].mean()
+        if self._template is None and self.count.max() >= self.MIN_FRAMES:
+            mean = np.where(self.count > 0, self.sum / np.maximum(self.count, 1), 0.0)
+            self._template = mean - mean[self.count > 0].mean()
+        return self._template
 
 
 class _Loop:
@@ -251,7 +253,7 @@ class _Loop:
         excl = self.exclusion_rad(rad)
         fit = fit_granule(norm, (float(r0), float(c0)), (row, col), rad, self.grid,
                           max_row_px=surface - margin, excluded_half_angle_rad=excl,
-                          shape_px=self.shape.template() if self.impacted else None)
+                          shape_px=self.shape.template())
         if retry and fit is not None and math.hypot(fit.row_px - row, fit.col_px - col) > 0.5 * s.edge_search_px:
             # The prediction was poor: a new region of interest and rays from the first fit.
             return self.fit(frame, (fit.row_px, fit.col_px, fit.radius_px), retry=False)

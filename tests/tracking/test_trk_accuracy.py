@@ -22,7 +22,7 @@ def test_free_flight_centre_rms_and_honest_uncertainty():
     free = _frames([("wet", 0), ("wet", 1), ("dry", 0), ("dry", 1)], ("approach",))
     assert len(free) >= 40
     err = centre_error(free)
-    # Target: 0.1 px RMS at the camera's default noise. Measured ~0.01 px.
+    # Target: 0.1 px RMS at the camera's default noise. Measured ~0.02 px.
     assert np.sqrt(np.mean(err**2)) <= 0.1
     # The reported one-sigma must not underestimate the real error: per axis the RMS error may
     # exceed the mean reported sigma by at most 30 % (the sampling spread of an RMS over ~50
@@ -42,14 +42,15 @@ def test_centre_rms_in_film_and_with_bridge():
 
 
 def test_no_subpixel_bias():
-    kinds = [("wet", 0), ("wet", 1), ("dry", 0), ("dry", 1), ("snap", 0), ("filament", 0)]
+    # Drops of different seeds (same-seed kinds share their approach frames).
+    kinds = [("wet", 0), ("wet", 1), ("dry", 2), ("dry", 3), ("dry", 4)]
     moving = _frames(kinds, ("approach",))
     frac_true = moving["true_row_px"] % 1.0
     err = (moving["row_px"] - moving["true_row_px"]).to_numpy()
     bins = np.floor(frac_true * 5).astype(int)
     # Pixel locking would make the error depend on where in the pixel the granule sits: the
     # mean row error in each fifth of a pixel must stay within 0.02 px of the overall mean
-    # (the per-frame error is ~0.01 px, ~14 frames per bin: a bin mean scatters by ~0.003 px).
+    # (the per-frame error is ~0.01-0.02 px, ~12 frames per bin: a bin mean scatters by ~0.005 px).
     assert np.bincount(bins, minlength=5).min() >= 5
     for k in range(5):
         assert abs(err[bins == k].mean() - err.mean()) <= 0.02
