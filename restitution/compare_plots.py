@@ -18,6 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from restitution.compare import CURVE_GROUP_COLUMNS  # noqa: E402
+
 if TYPE_CHECKING:
     from simulate.results import SimulationResult
 
@@ -69,10 +71,8 @@ def plot_e_n_vs_layer(table: pd.DataFrame, sweeps: pd.DataFrame, path: Path) -> 
     Path
     """
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    group_columns = [c for c in sweeps.columns if c in table.columns and c != "layer_thickness_mm"
-                     and c not in {"e_n_sim", "stuck_sim", "rupture_height_mm_sim",
-                                   "sim_status", "sim_message"}]
-    for i, (curve, frame) in enumerate(sweeps.groupby("curve", sort=True)):
+    group_columns = [c for c in CURVE_GROUP_COLUMNS if c in sweeps.columns and c in table.columns]
+    for i, (_, frame) in enumerate(sweeps.groupby("curve", sort=True)):
         color = f"C{i}"
         ax.plot(frame["layer_thickness_mm"] * 1e3, frame["e_n_sim"], "-", color=color,
                 label=f"simulated, {_curve_label(frame)}")
