@@ -63,7 +63,9 @@ class FitSettings:
         The surface margin is also tried multiplied by this factor.
     rest_window_s, rest_speed_m_s : float
         A drop whose bridge never ruptures counts as stuck only when its smoothed speed
-        stays below ``rest_speed_m_s`` over the last ``rest_window_s`` of the track.
+        stays below ``rest_speed_m_s`` over the last ``rest_window_s`` of the track; so does
+        a wet drop whose rebound speed at rupture is below ``rest_speed_m_s`` (the bridge
+        let go of a granule at rest).
     rupture_lag_frames : float
         How many frame intervals the detected rupture instant may be off (a bridge remnant
         seen in the first frame after rupture); the rupture-time error is at least
@@ -377,6 +379,8 @@ def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
         return _Windows(approach, np.array([], dtype=int), np.nan, np.nan, "")
     after = np.flatnonzero(free & (t > rupture_t))
     if after.size == 0:
+        if _at_rest(table, s):  # a "rupture" of a granule resting in the film: it stuck
+            return _Windows(approach, np.array([], dtype=int), np.nan, np.nan, "")
         raise FitError(f"no free-flight frames after the rupture at {rupture_t * 1e3:.3f} ms")
     rebound = _leading_run(free, int(after[0]))
     frame_s = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
@@ -424,12 +428,21 @@ def _rupture_from_kinematics(kin: Kinematics, free: np.ndarray, first_reach: int
     return 0.5 * (before + t[run[k]]), (t[run[k]] - before) / np.sqrt(12.0)
 
 
+def _rest_speeds(table: pd.DataFrame, s: FitSettings) -> np.ndarray:
+    t = table["t_s"].to_numpy()
+    return np.abs(table["v_m_s"].to_numpy()[t >= t[-1] - s.rest_window_s])
+
+
+def _at_rest(table: pd.DataFrame, s: FitSettings) -> bool:
+    """Whether the track ends with the granule at rest (speed below ``rest_speed_m_s``)."""
+    speed = _rest_speeds(table, s)
+    return bool(speed.size >= 3 and np.all(speed < s.rest_speed_m_s))
+
+
 def _require_rest(table: pd.DataFrame, s: FitSettings) -> None:
     """A drop without rupture is stuck only if the track ends with the granule at rest."""
-    t = table["t_s"].to_numpy()
-    tail = t >= t[-1] - s.rest_window_s
-    speed = np.abs(table["v_m_s"].to_numpy()[tail])
-    if tail.sum() < 3 or not np.all(speed < s.rest_speed_m_s):
+    if not _at_rest(table, s):
+        speed = _rest_speeds(table, s)
         raise FitError(
             f"no bridge rupture seen, but the granule is not at rest where the track ends "
             f"(frame {int(table['frame'].iloc[-1])}, |v| up to {np.nanmax(speed):.3f} m/s): "
@@ -465,13 +478,14 @@ def _single(kin: Kinematics, s: FitSettings) -> ImpactFit:
     t_contact, v, v_err = _contact(approach)
     if not (np.isfinite(v) and v > 0):
         raise FitError("the approach fit never reaches the surface moving downward")
+    stuck = ImpactFit(
+        success=True, status="ok", message="", e_n=0.0, e_n_err=0.0, e_n_err_fit=0.0,
+        e_n_err_window=0.0, v_m_s=v, v_err_m_s=v_err, v_r_m_s=0.0, v_r_err_m_s=0.0,
+        t_contact_s=t_contact, stuck=True, dry=kin.dry, n_approach=int(approach.used.sum()),
+        approach=approach,
+    )
     if win.rebound.size == 0:
-        return ImpactFit(
-            success=True, status="ok", message="", e_n=0.0, e_n_err=0.0, e_n_err_fit=0.0,
-            e_n_err_window=0.0, v_m_s=v, v_err_m_s=v_err, v_r_m_s=0.0, v_r_err_m_s=0.0,
-            t_contact_s=t_contact, stuck=True, dry=kin.dry, n_approach=int(approach.used.sum()),
-            approach=approach,
-        )
+        return stuck
     t, x, err = _columns(kin, win.rebound)
     rebound = fit_flight(t, x, err, t_ref_s=float(t[0]), settings=s)
     if kin.dry:
@@ -492,6 +506,8 @@ def _single(kin: Kinematics, s: FitSettings) -> ImpactFit:
             rebound.params[2] * win.rupture_t_err_s,
         ))
         height = float(-rebound.position(t_release))
+    if not kin.dry and np.isfinite(v_r) and v_r < s.rest_speed_m_s and _at_rest(kin.table, s):
+        return stuck  # the bridge let go of a granule at rest: it falls back and sticks
     if not (np.isfinite(v_r) and v_r > 0):
         raise FitError("the rebound fit does not move upward at the rupture / loss of contact")
     e_n = v_r / v

@@ -60,6 +60,7 @@ def make_drop(
     rupture_height_m: float = 1.8e-3,
     contact_duration_s: float = 3e-3,
     stuck: bool = False,
+    rest_x_m: float | None = None,
     fps: float = 4000.0,
     m_per_px: float = 25e-6,
     radius_px: float = 35.0,
@@ -68,7 +69,11 @@ def make_drop(
     n_frames: int = 140,
     seed: int = 0,
 ) -> tuple[pd.DataFrame, FakeMeta, DropTruth]:
-    """One synthetic drop: (track table, meta, truth)."""
+    """One synthetic drop: (track table, meta, truth).
+
+    A stuck drop comes to rest at ``rest_x_m`` (default: half the film depth) and shows no
+    bridge once at rest.
+    """
     rng = np.random.default_rng(seed)
     dry = layer_m == 0
     surface_row = 440.0 + rng.uniform(-0.5, 0.5)
@@ -81,7 +86,7 @@ def make_drop(
     x = np.where(tau < 0, v * tau + 0.5 * G * tau**2, np.nan)
     inside = (tau >= 0) & (tau <= t_r)
     if stuck:
-        rest = 0.5 * layer_m
+        rest = 0.5 * layer_m if rest_x_m is None else rest_x_m
         x = np.where(inside, _hermite(tau, t_r, 0.0, v, rest, 0.0), x)
         x = np.where(tau > t_r, rest, x)
     else:
@@ -94,7 +99,7 @@ def make_drop(
     free_idx = np.flatnonzero(x < -0.5e-3)
     for i in rng.choice(free_idx, size=min(outliers, free_idx.size), replace=False):
         row[i] += rng.choice([-1, 1]) * rng.uniform(2.0, 4.0)
-    bridge = (~dry) & (tau > 0) & (x < 0) & ((tau <= t_r) | stuck)
+    bridge = (~dry) & (tau > 0) & (x < 0) & (tau <= t_r)
     in_film = (~dry) & (x >= 0)
     quality = np.where(row_true - radius_px < 0, "lost", "ok")
     track = pd.DataFrame({

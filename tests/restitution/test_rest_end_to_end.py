@@ -5,8 +5,9 @@ Fast subset (default): 8 drops over dry, thin, thick and sticking conditions, re
 (rest_synthetic.HermiteMotion), written as AVI with sidecars and run through
 :func:`restitution.batch.process_recordings` (the code path of `wetimpact process`).
 Through the real simulator (:func:`simulate.camera.render_batch`): 2 drops each of dry,
-thin (200 um), thick (500 um) and sticking (1 mm, 100 mPa s) by default; slow: 20 drops
-each, and a 50-drop condition of the paper's case.
+thin (200 um), thick (500 um), sticking (1 mm, 100 mPa s) and the sticking border
+(200 um, 30 mPa s: a mix of stuck and bouncing drops) by default; slow: 20 drops each,
+and a 50-drop condition of the paper's case.
 
 Tolerances are the issue's: median |e_n - e_true| <= 0.005, 95th percentile <= 0.015
 (over 8 drops the maximum is used, which is stricter), |v - v_true| / v_true <= 0.5 %,
@@ -91,6 +92,7 @@ SIMULATED = {
     "thin": (200e-6, 4.5e-3),
     "thick": (500e-6, 4.5e-3),
     "sticking": (1e-3, 0.1),
+    "border": (200e-6, 0.03),  # near the sticking viscosity: some drops stick, some bounce
 }
 
 

@@ -119,3 +119,14 @@ def test_a_track_that_ends_while_moving_is_not_called_stuck() -> None:
     blind = dataclasses.replace(meta, rupture_t_s=np.nan, rupture_t_err_s=np.nan, rupture_frame=None)
     f = fit_impact(to_physical(cut, blind, mm_per_px=0.025))
     assert not f.success and "not at rest" in f.message
+
+
+@pytest.mark.parametrize("rest_x_m", [400e-6, -2.0e-3])
+def test_a_rupture_reported_for_a_resting_granule_means_stuck(rest_x_m: float) -> None:
+    # in the film, or hanging above it at the apex where the bridge let go with v_R = 0
+    track, meta, truth = make_drop(seed=5, stuck=True, layer_m=800e-6, rest_x_m=rest_x_m)
+    late = float(track["t_s"].iloc[-20])
+    false_rupture = dataclasses.replace(meta, rupture_t_s=late, rupture_t_err_s=1e-4, rupture_frame=len(track) - 20)
+    f = fit_impact(to_physical(track, false_rupture, mm_per_px=0.025))
+    assert f.success, f.message
+    assert f.stuck and f.e_n == 0.0
