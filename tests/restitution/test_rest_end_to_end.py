@@ -46,8 +46,7 @@ def _render(folder: Path) -> dict[str, dict]:
     from simulate.camera_compose import DropSpec, render_motion
     from simulate.camera_settings import CameraSettings
 
-    # 12 approach frames leave room for a 1 mm film in the default 512-row view
-    camera = CameraSettings(approach_frames=12)
+    camera = CameraSettings()
     truth = {}
     for k, (name, layer, v, e_n, height, stuck) in enumerate(DROPS):
         motion = HermiteMotion(v_m_s=v, v_r_m_s=e_n * v, layer_m=layer, rupture_height_m=height,
