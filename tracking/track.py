@@ -79,7 +79,7 @@ class TrackSettings:
         The loop stops after this many consecutive frames without a granule (left the view).
     """
 
-    n_rays: int = 96
+    n_rays: int = 64
     edge_search_px: float = 7.0
     background_frames: int = 12
     min_partial_arc: float = 0.5
@@ -280,7 +280,8 @@ class _Loop:
         else: the film, a remnant, a bounce the prediction did not foresee)."""
         if not self.history:
             return True
-        ref = float(np.median([h[3] for h in self.history[-10:]]))
+        recent = sorted(h[3] for h in self.history[-10:])
+        ref = recent[len(recent) // 2]
         return abs(fit.radius_px - ref) <= max(2.0, 0.06 * ref)
 
     def coarse(self, frame: np.ndarray) -> tuple[float, float, float] | None:

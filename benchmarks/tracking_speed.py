@@ -1,0 +1,131 @@
+"""Tracking time against decode-only time with the same reader, measured in one run.
+
+For each recording format the synthetic camera writes, the script times
+
+* decode: reading every frame of the recording with its tracking.io reader into an array (the
+  least any consumer does: for memory-mapped TIFF and MRAW that is a copy, for MJPEG AVI the
+  JPEG decode);
+* track (all frames): track_recording of a granule that sticks to the wall, with the rest
+  criterion switched off, so every one of the 150 frames is analysed;
+* track (default): the same recording as users run it: the tracker stops once the granule has
+  rested for 20 frames and never reads the rest.
+
+Repetitions are interleaved (decode, track, decode, track, ...) and the median is kept, so the
+ratios compare like with like on a shared machine. Also reported: frames per second of the
+tracker on in-memory 512 x 256 8-bit frames.
+
+    python benchmarks/tracking_speed.py            # writes benchmarks/results/tracking_speed.*
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from reader_common import RESULTS, markdown_table  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "tracking"))
+from trk_scenes import CAMERA, rendered  # noqa: E402
+
+from simulate.camera import write_drop  # noqa: E402
+from tracking.io import Recording, open_recording  # noqa: E402
+from tracking.track import TrackSettings, track_recording  # noqa: E402
+
+REPEATS = 5
+#: every frame analysed: the granule sticks and the rest criterion is switched off
+ALL_FRAMES = TrackSettings(rest_frames=10_000)
+
+
+def _decode(rec) -> int:
+    frames = rec.frames
+    for i in range(len(frames)):
+        np.array(frames[i])
+    return len(frames)
+
+
+def _median_times(make_rec, settings: TrackSettings) -> tuple[float, float, int, int]:
+    """Median decode time and median tracking time (s), frames analysed and frames decoded."""
+    decode, track = [], []
+    for _ in range(REPEATS):
+        rec = make_rec()
+        t0 = time.perf_counter()
+        _decode(rec)
+        decode.append(time.perf_counter() - t0)
+        rec = make_rec()
+        t0 = time.perf_counter()
+        result, meta = track_recording(rec, settings=settings)
+        track.append(time.perf_counter() - t0)
+    return statistics.median(decode), statistics.median(track), len(result), meta.n_decoded
+
+
+def main() -> None:
+    stuck, _ = rendered("stuck", 0)  # 150 frames, every one with the granule in view
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for fmt in ("memory", "avi", "tiff", "mraw"):
+            for label, drop, settings in (("all frames", stuck, ALL_FRAMES),
+                                          ("default (stops at rest)", stuck, TrackSettings())):
+                if fmt == "memory":
+                    def make(drop=drop):
+                        return Recording.from_array(drop.frames, fps=drop.camera.fps)
+                else:
+                    path = write_drop(drop, Path(tmp) / f"{fmt}_{len(drop.frames)}", fmt=fmt)
+
+                    def make(path=path):
+                        return open_recording(path, fps=CAMERA.fps)
+                t_dec, t_trk, n_track, n_dec = _median_times(make, settings)
+                n = len(drop.frames)
+                rows.append({
+                    "reader": fmt, "run": label, "frames": n, "frames_tracked": n_track,
+                    "frames_decoded": n_dec, "decode_ms": round(1e3 * t_dec, 1),
+                    "track_ms": round(1e3 * t_trk, 1), "track/decode": round(t_trk / t_dec, 2),
+                    "track_fps": round(n_track / t_trk),
+                })
+                print(rows[-1], flush=True)
+    table = pd.DataFrame(rows)
+    RESULTS.mkdir(exist_ok=True)
+    table.to_csv(RESULTS / "tracking_speed.csv", index=False)
+    mem = table[(table["reader"] == "memory") & table["run"].str.startswith("all")].iloc[0]
+    text = [
+        "# Tracking speed: time / decode-only time with the same reader",
+        "",
+        f"Synthetic drops of the camera ({CAMERA.rows} x {CAMERA.cols} px, 8-bit, 4000 fps), "
+        f"medians of {REPEATS} interleaved repetitions in one run (`python benchmarks/tracking_speed.py`).",
+        "",
+        markdown_table(table),
+        "",
+        f"In-memory frames: **{mem['track_fps']} frames/s** tracked on one core "
+        f"(all {mem['frames_tracked']} frames of the stuck-granule recording, background model included).",
+        "",
+        "For in-memory frames the 'decode' is a bare copy, so the ratio there only shows the "
+        "tracker's own cost.",
+        "`track/decode` compares tracking with reading every frame of the same file; in the "
+        "default run the tracker stops at rest and reads only `frames_decoded` frames "
+        "(background samples included).",
+        "The machine is shared (2 cores, several jobs): absolute times scatter, the ratios less.",
+    ]
+    (RESULTS / "tracking_speed.md").write_text("\n".join(text) + "\n")
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for run, group in table.groupby("run"):
+        ax.bar([f"{r}\n{run.split(' ')[0]}" for r in group["reader"]], group["track/decode"], label=run)
+    ax.set_yscale("log")
+    ax.axhline(1.5, color="k", lw=0.8, ls="--", label="target 1.5 (full recording)")
+    ax.set_ylabel("tracking time / decode time")
+    ax.legend(fontsize=7)
+    ax.tick_params(axis="x", labelsize=7)
+    fig.tight_layout()
+    fig.savefig(RESULTS / "tracking_speed.png", dpi=120)
+    print((RESULTS / "tracking_speed.md").read_text())
+
+
+if __name__ == "__main__":
+    main()
