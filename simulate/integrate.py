@@ -18,14 +18,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from scipy.optimize import brentq
-
-from simulate.energy import SegmentRecord, ledger
+from simulate.energy import SegmentRecord
 from simulate.params import ImpactParams
-from simulate.phases import (OUTCOMES, PHASES, SEGMENTS, ImpactSetup, acceleration,
+from simulate.phases import (OUTCOMES, SEGMENTS, ImpactSetup, acceleration,
                              build_setup, exit_events)
-from simulate.results import STATUS_MESSAGES, DenseTrajectory, PhaseSpan, SimulationResult
+from simulate.results import STATUS_MESSAGES, PhaseSpan, SimulationResult
 from simulate.stepper import SegmentRun, integrate_segment
 
 
@@ -135,8 +132,6 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
             spans[-1] = PhaseSpan(rec.spec.phase, spans[-1].t_start_s, rec.run.t_end, event)
         else:
             spans.append(PhaseSpan(rec.spec.phase, t0, rec.run.t_end, event))
-    work, balance = ledger(setup, records)
-    gravity_work = sum(w for (_, force), w in work.items() if force == "gravity")
     ke0 = 0.5 * m * v_impact**2
     ke_r = 0.5 * m * v_rebound**2
     rupture_t = t_events.get("rupture", math.nan) if not stuck else math.nan
@@ -146,7 +141,6 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
     ruptured = not stuck and not setup.dry
     if ruptured and math.isnan(rupture_t):
         rupture_t = surface_t  # the bridge could not form at all (toroidal limit 0)
-    residual = float(balance[-1]["residual_j"]) if balance else 0.0
     detail = f"{records[-1].run.event or records[-1].run.status} in {records[-1].spec.name}"
     if not stuck:
         detail = "the granule left the dry wall" if setup.dry else "the bridge ruptured"
@@ -160,56 +154,7 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
         t_rupture_s=rupture_t,
         rupture_height_m=setup.rupture_height_m if ruptured else math.nan,
         rupture_reason=setup.rupture_reason if ruptured else "",
-        t_end_s=last.t_end, max_overlap_m=_max_overlap(records), phases=tuple(spans),
-        t_events=t_events, work_j=work, balance_rows=tuple(balance), energy_residual_j=residual,
-        kinetic_impact_j=ke0, kinetic_rebound_j=ke_r, potential_gain_j=-gravity_work,
-        dissipated_total_j=ke0 - ke_r + gravity_work, status=status, message=message,
+        t_end_s=last.t_end, phases=tuple(spans), t_events=t_events, kinetic_impact_j=ke0,
+        kinetic_rebound_j=ke_r, status=status, message=message,
         nfev=sum(r.run.nfev for r in records), nsteps=sum(r.run.nsteps for r in records),
-        nrejected=sum(r.run.nrejected for r in records), dense=_dense(records),
-        bridge_geometry=setup.bridge)
-
-
-def _dense(records: list[SegmentRecord]) -> DenseTrajectory:
-    parts = {k: [] for k in ("t", "h", "se", "x0", "v0", "qx", "qv", "ph")}
-    for rec in records:
-        run = rec.run
-        n = len(run.t_start)
-        if n == 0:
-            continue
-        h = np.asarray(run.h)
-        se = np.ones(n)
-        se[-1] = (run.t_end - run.t_start[-1]) / h[-1]
-        parts["t"].append(np.asarray(run.t_start))
-        parts["h"].append(h)
-        parts["se"].append(se)
-        parts["x0"].append(np.asarray(run.y0) + rec.origin_m)
-        parts["v0"].append(np.asarray(run.v0))
-        parts["qx"].append(np.asarray(run.qy))
-        parts["qv"].append(np.asarray(run.qv))
-        parts["ph"].append(np.full(n, PHASES.index(rec.spec.phase)))
-    if not parts["t"]:
-        empty = np.zeros(0)
-        return DenseTrajectory(empty, empty, empty, empty, empty, np.zeros((0, 4)),
-                               np.zeros((0, 4)), np.zeros(0, dtype=int), 0.0)
-    cat = {k: np.concatenate(v) for k, v in parts.items()}
-    return DenseTrajectory(cat["t"], cat["h"], cat["se"], cat["x0"], cat["v0"], cat["qx"],
-                           cat["qv"], cat["ph"], records[-1].run.t_end)
-
-
-def _max_overlap(records: list[SegmentRecord]) -> float:
-    """Largest overlap x_c in contact, located where v changes sign on the dense output."""
-    best = math.nan
-    for rec in records:
-        if rec.spec.phase != "contact":
-            continue
-        run = rec.run
-        qv_all, qy_all = run.qv, run.qy
-        for i in range(len(run.t_start)):
-            h, q, y0, v0 = run.h[i], qv_all[i], run.y0[i], run.v0[i]
-            v_at = (lambda s: v0 + h * s * (q[0] + s * (q[1] + s * (q[2] + s * q[3]))))
-            if v_at(0.0) > 0.0 >= v_at(1.0):
-                s_max = brentq(v_at, 0.0, 1.0, xtol=1e-14)
-                qy = qy_all[i]
-                best = y0 + h * s_max * (qy[0] + s_max * (qy[1] + s_max * (qy[2] + s_max * qy[3])))
-                break
-    return best
+        nrejected=sum(r.run.nrejected for r in records), setup=setup, records=tuple(records))

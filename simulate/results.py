@@ -8,14 +8,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy.optimize import brentq
 
 from simulate.bridge import BridgeGeometry, neck_radius_series
-from simulate.energy import balance_table, energy_table
+from simulate.energy import SegmentRecord, balance_table, energy_table, ledger
 from simulate.params import ImpactParams
+from simulate.phases import PHASES, ImpactSetup
 from simulate.stepper import dense_increment
 
 STATUS_MESSAGES = {
@@ -118,7 +121,7 @@ class SimulationResult:
     t_end_s : float
         End of the simulated span (s).
     max_overlap_m : float
-        Largest contact displacement x_c (m); NaN without contact.
+        Largest contact displacement x_c (m); NaN without contact (computed on access).
     phases : tuple of PhaseSpan
         The intervals as they happened.
     t_events : dict
@@ -132,6 +135,9 @@ class SimulationResult:
     kinetic_impact_j, kinetic_rebound_j, potential_gain_j, dissipated_total_j : float
         The terms of Eq (11): E_kin, E_kin,R, ΔE_mgh,br (rise of the granule's potential
         energy, = -work of gravity) and E_diss,tot = E_kin - E_kin,R - ΔE_mgh,br (J).
+
+    The energy ledger, the dense solution and ``max_overlap_m`` are computed on first access
+    (a fit that needs only e_n does not pay for them).
     status : int
         0 rebound, 1 stuck, -1 failure. ``success`` is status >= 0.
     message : str
@@ -151,23 +157,62 @@ class SimulationResult:
     rupture_height_m: float
     rupture_reason: str
     t_end_s: float
-    max_overlap_m: float
     phases: tuple[PhaseSpan, ...]
     t_events: dict[str, float]
-    work_j: dict[tuple[str, str], float]
-    balance_rows: tuple[dict[str, float | str], ...]
-    energy_residual_j: float
     kinetic_impact_j: float
     kinetic_rebound_j: float
-    potential_gain_j: float
-    dissipated_total_j: float
     status: int
     message: str
     nfev: int
     nsteps: int
     nrejected: int
-    dense: DenseTrajectory = field(repr=False)
-    bridge_geometry: BridgeGeometry | None = field(repr=False, default=None)
+    setup: ImpactSetup = field(repr=False)
+    records: tuple[SegmentRecord, ...] = field(repr=False)
+
+    @cached_property
+    def _ledger(self) -> tuple[dict[tuple[str, str], float], list[dict[str, float | str]]]:
+        return ledger(self.setup, self.records)
+
+    @property
+    def work_j(self) -> dict[tuple[str, str], float]:
+        """(phase, force) -> work of that force in that interval (J)."""
+        return self._ledger[0]
+
+    @property
+    def balance_rows(self) -> tuple[dict[str, float | str], ...]:
+        """Per-interval energy balance rows (see ``energy_balance``)."""
+        return tuple(self._ledger[1])
+
+    @property
+    def energy_residual_j(self) -> float:
+        """ΔE_kin - Σ work over the whole impact (J)."""
+        rows = self._ledger[1]
+        return float(rows[-1]["residual_j"]) if rows else 0.0
+
+    @property
+    def potential_gain_j(self) -> float:
+        """ΔE_mgh,br of Eq (11): -work of gravity (J)."""
+        return -sum(w for (_, f), w in self.work_j.items() if f == "gravity")
+
+    @property
+    def dissipated_total_j(self) -> float:
+        """E_diss,tot = E_kin - E_kin,R - ΔE_mgh,br (J)."""
+        return self.kinetic_impact_j - self.kinetic_rebound_j - self.potential_gain_j
+
+    @cached_property
+    def dense(self) -> DenseTrajectory:
+        """The piecewise quartic solution over all steps."""
+        return dense_trajectory(self.records)
+
+    @cached_property
+    def max_overlap_m(self) -> float:
+        """Largest contact displacement x_c (m); NaN without contact."""
+        return max_overlap(self.records)
+
+    @property
+    def bridge_geometry(self) -> BridgeGeometry | None:
+        """The toroidal bridge of interval IV (None on a dry wall)."""
+        return self.setup.bridge
 
     @property
     def energy(self) -> pd.DataFrame:
@@ -202,8 +247,6 @@ class SimulationResult:
     @property
     def trajectory(self) -> pd.DataFrame:
         """Step points of the solution: columns ``t_s, x_m, v_m_s, phase``."""
-        from simulate.phases import PHASES
-
         d = self.dense
         t = np.append(d.t_start, d.t_end)
         xv = self.sol(t)
@@ -214,8 +257,6 @@ class SimulationResult:
 
     def neck_radius_m(self, t: Any) -> np.ndarray:
         """Neck radius of the toroidal bridge at times t (m); NaN where there is no bridge."""
-        from simulate.phases import PHASES
-
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.full(t.shape, np.nan)
         if self.bridge_geometry is None or math.isnan(self.t_emerge_s):
@@ -240,3 +281,50 @@ class SimulationResult:
             if isinstance(v, (np.floating, np.integer, np.bool_)):
                 out[k] = v.item()
         return out
+
+
+def dense_trajectory(records: tuple[SegmentRecord, ...]) -> DenseTrajectory:
+    """Concatenate the segments' steps into one piecewise quartic solution in global x."""
+    parts = {k: [] for k in ("t", "h", "se", "x0", "v0", "qx", "qv", "ph")}
+    for rec in records:
+        run = rec.run
+        n = len(run.t_start)
+        if n == 0:
+            continue
+        h = np.asarray(run.h)
+        se = np.ones(n)
+        se[-1] = (run.t_end - run.t_start[-1]) / h[-1]
+        parts["t"].append(np.asarray(run.t_start))
+        parts["h"].append(h)
+        parts["se"].append(se)
+        parts["x0"].append(np.asarray(run.y0) + rec.origin_m)
+        parts["v0"].append(np.asarray(run.v0))
+        parts["qx"].append(np.asarray(run.qy))
+        parts["qv"].append(np.asarray(run.qv))
+        parts["ph"].append(np.full(n, PHASES.index(rec.spec.phase)))
+    if not parts["t"]:
+        empty = np.zeros(0)
+        return DenseTrajectory(empty, empty, empty, empty, empty, np.zeros((0, 4)),
+                               np.zeros((0, 4)), np.zeros(0, dtype=int), 0.0)
+    cat = {k: np.concatenate(v) for k, v in parts.items()}
+    return DenseTrajectory(cat["t"], cat["h"], cat["se"], cat["x0"], cat["v0"], cat["qx"],
+                           cat["qv"], cat["ph"], records[-1].run.t_end)
+
+
+def max_overlap(records: tuple[SegmentRecord, ...]) -> float:
+    """Largest overlap x_c in contact, located where v changes sign on the dense output."""
+    best = math.nan
+    for rec in records:
+        if rec.spec.phase != "contact":
+            continue
+        run = rec.run
+        qv_all, qy_all = run.qv, run.qy
+        for i in range(len(run.t_start)):
+            h, q, y0, v0 = run.h[i], qv_all[i], run.y0[i], run.v0[i]
+            v_at = (lambda s: v0 + h * s * (q[0] + s * (q[1] + s * (q[2] + s * q[3]))))
+            if v_at(0.0) > 0.0 >= v_at(1.0):
+                s_max = brentq(v_at, 0.0, 1.0, xtol=1e-14)
+                qy = qy_all[i]
+                best = y0 + h * s_max * (qy[0] + s_max * (qy[1] + s_max * (qy[2] + s_max * qy[3])))
+                break
+    return best
