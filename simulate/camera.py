@@ -189,7 +189,10 @@ def render_drop(params: ImpactParams, camera: CameraSettings = CameraSettings(),
     spec = DropSpec(radius_m=params.granule.radius_m, layer_thickness_m=params.layer.thickness_m,
                     v_impact_m_s=params.impact_velocity_m_s, col_offset_m=col_offset_m,
                     horizontal_velocity_m_s=horizontal_velocity_m_s,
-                    gravity_m_s2=params.gravity_m_s2)
+                    gravity_m_s2=params.gravity_m_s2,
+                    surface_tension_n_m=params.liquid.surface_tension_n_m,
+                    liquid_density_kg_m3=params.liquid.density_kg_m3,
+                    viscosity_pa_s=params.liquid.viscosity_pa_s)
     drop = render_motion(result, spec, camera, seed=seed,
                          rig_seed=seed if rig_seed is None else rig_seed, progress=progress)
     summary = dict(drop.summary)

@@ -29,10 +29,11 @@ from simulate.camera_settings import CameraSettings
 from simulate.camera_timeline import DropTimeline, ImpactMotion
 
 #: per-frame ground-truth columns (docs/CONTRACTS.md section 3), then the centre in mm, the
-#: centre averaged over the exposure and the length of its path during the exposure
+#: centre averaged over the exposure, the length of its path during the exposure and the
+#: simulator's own neck width (``neck_px`` is the drawn one; they differ with pinch_off)
 TRUTH_COLUMNS = ("frame", "t_s", "row_px", "col_px", "radius_px", "x_m", "v_m_s", "phase",
                  "bridge", "neck_px", "neck_row_px", "row_mm", "col_mm", "row_mean_px",
-                 "col_mean_px", "blur_px")
+                 "col_mean_px", "blur_px", "neck_model_px")
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,8 @@ class DropSpec:
         Horizontal velocity (m/s, toward larger columns), constant over the record.
     gravity_m_s2 : float
         Gravitational acceleration (m/s^2) before and after the simulated span.
+    surface_tension_n_m, liquid_density_kg_m3, viscosity_pa_s : float
+        The liquid, for the drawn pinch-off of the bridge (``CameraSettings.pinch_off``).
     """
 
     radius_m: float
@@ -61,6 +64,9 @@ class DropSpec:
     col_offset_m: float = 0.0
     horizontal_velocity_m_s: float = 0.0
     gravity_m_s2: float = 9.80665
+    surface_tension_n_m: float = 43.6e-3
+    liquid_density_kg_m3: float = 1000.0
+    viscosity_pa_s: float = 4.5e-3
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.radius_m) and self.radius_m > 0):
@@ -70,6 +76,10 @@ class DropSpec:
                 f"DropSpec.layer_thickness_m = {self.layer_thickness_m!r}: must be >= 0")
         if not (math.isfinite(self.v_impact_m_s) and self.v_impact_m_s > 0):
             raise ValueError(f"DropSpec.v_impact_m_s = {self.v_impact_m_s!r}: must be > 0")
+        for name in ("surface_tension_n_m", "liquid_density_kg_m3", "viscosity_pa_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"DropSpec.{name} = {value!r}: must be > 0")
 
 
 @dataclass(frozen=True)
@@ -88,7 +98,9 @@ class RenderedDrop:
         ``row_mean_px``, ``col_mean_px``: the centre averaged over the exposure (what the
         motion-blurred silhouette is centred on; it differs from the mid-exposure centre when
         the motion is not uniform, e.g. in a frame whose exposure spans the wall contact),
-        ``blur_px``: length of the centre's path during the exposure.
+        ``blur_px``: length of the centre's path during the exposure, ``neck_model_px``: the
+        simulator's neck width (``neck_px`` is the drawn neck, thinner near rupture when
+        ``camera.pinch_off``).
     summary : dict
         Scalars of the drop (times from frame 0, NaN if n/a): ``fps, mm_per_px, radius_px,
         surface_row_px, wall_row_px, t_surface_s, t_wall_s, t_rupture_s, v_impact_m_s,
@@ -147,6 +159,19 @@ class _Composer:
                                                         np.array([self.attach_rupture]))[0]
             self.v_rupture_px_s = float(v_r[0]) / camera.m_per_px
 
+    def pinch_radius_m(self, before_s: np.ndarray) -> np.ndarray:
+        """Largest neck radius (m) a liquid thread can have ``before_s`` ahead of pinch-off.
+
+        The smaller of the inviscid law r = 0.7 (γ/ρ)^(1/3) τ^(2/3) (Day, Hinch & Lister,
+        PRL 80, 1998) and the visco-capillary law r = 0.0709 γ τ / η (Papageorgiou, Phys.
+        Fluids 7, 1995), τ the time left to pinch-off.
+        """
+        s = self.spec
+        tau = np.clip(before_s, 0.0, None)
+        inviscid = 0.7 * (s.surface_tension_n_m / s.liquid_density_kg_m3) ** (1 / 3) * tau ** (2 / 3)
+        viscous = 0.0709 * s.surface_tension_n_m * tau / s.viscosity_pa_s
+        return np.minimum(inviscid, viscous)
+
     def row_of(self, x_m: np.ndarray) -> np.ndarray:
         return self.g.surface_row_px - self.g.radius_px + x_m / self.camera.m_per_px
 
@@ -166,6 +191,8 @@ class _Composer:
         x, _ = self.timeline.state(t_sim)
         row, col = self.row_of(x), self.col_of(t_sim)
         neck = self.timeline.neck_radius_m(t_sim) / c.m_per_px
+        if c.pinch_off and math.isfinite(self.t_rupture):
+            neck = np.minimum(neck, self.pinch_radius_m(self.t_rupture - t_sim) / c.m_per_px)
         attach = np.array([self.renderer.attach_height_px(r, n) for r, n in zip(row, neck)])
         neck_h = np.where(np.isfinite(neck), self.neck_height(neck, attach), np.nan)
         upper = np.zeros_like(t_sim)
@@ -346,6 +373,8 @@ def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float, n_frame
         "row_mean_px": mean_row,
         "col_mean_px": mean_col,
         "blur_px": blur,
+        "neck_model_px": np.where(bridge, 2.0 * timeline.neck_radius_m(t_sim) / camera.m_per_px,
+                                  np.nan),
     }, columns=list(TRUTH_COLUMNS))
 
 

@@ -116,6 +116,14 @@ class CameraSettings:
         Radius of the wetted circle on the granule, as a fraction of the granule radius.
     bridge_foot_radius : float
         Radius of the bridge foot on the film, as a fraction of the granule radius.
+    pinch_off : bool
+        Draw the bridge's neck thinning to zero before rupture: the drawn neck is the
+        smaller of the simulator's and the largest a liquid thread can have that long
+        before pinch-off (inviscid and visco-capillary similarity laws, see
+        :meth:`simulate.camera_compose._Composer.pinch_radius_m`); the truth ``neck_px`` is
+        the drawn neck. The simulator's toroidal neck is still ~0.5 R at its rupture
+        height, so without this the bridge snaps while thick. Off by default so that
+        closed-form test motions are drawn exactly as given; ``wetimpact render`` turns it on.
     retraction_s : float
         Time constant of the retraction of the two bridge remnants after rupture.
     satellite_fraction : float
@@ -162,6 +170,7 @@ class CameraSettings:
     meniscus_length: float = 0.35
     bridge_top_radius: float = 0.42
     bridge_foot_radius: float = 0.75
+    pinch_off: bool = False
     retraction_s: float = 0.4e-3
     satellite_fraction: float = 0.08
     mirror_strength: float = 0.3

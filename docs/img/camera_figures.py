@@ -43,7 +43,7 @@ def frames_figure(out: Path) -> None:
     fig, axes = plt.subplots(2, 4, figsize=(10, 6.4))
     for row, (label, layer) in enumerate(cases.items()):
         drop = render_drop(ImpactParams.paper_default().replace(layer_thickness_m=layer),
-                           CameraSettings(), seed=3)
+                           CameraSettings(pinch_off=True), seed=3)  # as `wetimpact render`
         for col, (moment, i) in enumerate(_moments(drop.truth, drop.summary).items()):
             t = drop.truth.iloc[i]
             r0 = int(min(t.row_px - 60, drop.summary["wall_row_px"] - 150))

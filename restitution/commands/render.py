@@ -54,6 +54,9 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float
               help="Shutter time in us (sets the motion blur).")
 @click.option("--approach-frames", type=click.IntRange(min=2), default=15, show_default=True,
               help="Frames of free fall before the film surface (lower it for fast impacts).")
+@click.option("--pinch-off/--no-pinch-off", default=True, show_default=True,
+              help="Draw the bridge neck thinning to zero before rupture (capillary pinch-off "
+                   "laws); without it the simulated bridge snaps while still thick.")
 @click.option("--scatter/--no-scatter", default=True, show_default=True,
               help="Drop-to-drop scatter of velocity, position, film thickness, alpha_d and "
                    "rupture height (sizes: --velocity-sd, --layer-sd-um, --alpha-d-rel-sd, "
@@ -73,7 +76,7 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float
 def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
            surface_tension_mn_m: float, velocity: float, rupture_height_mm: float,
            alpha_d: float, fmt: str, bit_depth: str, fps: float, mm_per_px: float, rows: int,
-           cols: int, exposure_us: float, approach_frames: int, scatter: bool,
+           cols: int, exposure_us: float, approach_frames: int, pinch_off: bool, scatter: bool,
            velocity_sd: float, layer_sd_um: float, alpha_d_rel_sd: float, rupture_rel_sd: float,
            seed: int, progress: bool) -> None:
     """Render synthetic backlit high-speed recordings of one impact condition into DIR.
@@ -103,7 +106,8 @@ def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
             rupture_height_m=rupture_height_mm * 1e-3, contact_damping_alpha=alpha_d)
         camera = CameraSettings(fps=fps, mm_per_px=mm_per_px, rows=rows, cols=cols,
                                 col_centre_px=(cols - 1) / 2 + 0.3, exposure_s=exposure_us * 1e-6,
-                                bit_depth=int(bit_depth), approach_frames=approach_frames)
+                                bit_depth=int(bit_depth), approach_frames=approach_frames,
+                                pinch_off=pinch_off)
         spread = (DropScatter(impact_velocity_m_s=velocity_sd, layer_thickness_m=layer_sd_um * 1e-6,
                               alpha_d=alpha_d_rel_sd, rupture_height=rupture_rel_sd)
                   if scatter else DropScatter.none())

@@ -79,3 +79,22 @@ def test_truth_table_places_the_granule_where_the_timeline_says() -> None:
     assert len(truth) < camera.max_frames
     assert len(drop.frames) == len(truth)
     assert truth.bridge.sum() >= 3 and truth.neck_px[truth.bridge].gt(0).all()
+
+
+def test_pinch_off_thins_the_drawn_neck_to_zero_at_rupture() -> None:
+    motion = KinkedMotion()
+    spec = DropSpec(radius_m=0.875e-3, layer_thickness_m=200e-6, v_impact_m_s=motion.v,
+                    gravity_m_s2=G)
+    plain = render_motion(motion, spec, CameraSettings(noise=False), seed=1).truth
+    drop = render_motion(motion, spec, CameraSettings(noise=False, pinch_off=True), seed=1)
+    bridge = drop.truth[drop.truth.bridge]
+    np.testing.assert_allclose(bridge.neck_model_px, plain[plain.bridge].neck_px, rtol=1e-12)
+    assert (bridge.neck_px <= bridge.neck_model_px + 1e-9).all()
+    tau = drop.summary["t_rupture_s"] - bridge.t_s.to_numpy()  # time left to pinch-off
+    law = np.minimum(0.7 * (43.6e-3 / 1000.0) ** (1 / 3) * tau ** (2 / 3),
+                     0.0709 * 43.6e-3 * tau / 4.5e-3)
+    expected = np.minimum(bridge.neck_model_px, 2 * law / 25e-6)
+    np.testing.assert_allclose(bridge.neck_px, expected, rtol=1e-9)
+    # the last bridge frame is < 1 frame (250 us) before rupture: at most 0.7 (γ/ρ)^(1/3)
+    # (250 us)^(2/3) = 98 um = 3.9 px of radius
+    assert bridge.neck_px.iloc[-1] <= 2 * 3.95
