@@ -1,0 +1,93 @@
+"""The baseline of the simulator benchmarks: one straightforward solve_ivp over the impact.
+
+What a careful first attempt looks like: one right-hand side that picks the forces from the
+state (above the film: bridge; in the film: drag, buoyancy, surface tension, lubrication
+above the cut-off; past the wall: Hertz + Tsuji, clipped at zero force so that it never
+pulls), scipy's default RK45, absolute tolerances from the natural scales (R, v), and
+terminal events for bridge rupture, the return to x = 0 of a dry impact, and rest. It uses
+the same force functions as the simulator (simulate.forces, simulate.bridge), so both solve
+the same model and differ only in the integration strategy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from simulate import forces as F
+from simulate.params import ImpactParams
+from simulate.phases import build_setup
+
+
+@dataclass(frozen=True)
+class BaselineResult:
+    """e_n and the solver's work counts."""
+
+    e_n: float
+    stuck: bool
+    nfev: int
+    nsteps: int
+
+
+def simulate_baseline(params: ImpactParams, rtol: float) -> BaselineResult:
+    """e_n of one impact by a single solve_ivp (RK45) over the whole impact."""
+    s = build_setup(params)
+    p, liq = params, params.liquid
+    m, r, h_s, h_r = s.mass_kg, s.radius_m, s.layer_m, s.cutoff_m
+    k, c, g = s.stiffness_n_m1_5, s.damping_n_s_m1_25, p.gravity_m_s2
+    v0 = p.impact_velocity_m_s
+    weight = m * g
+    bridge = s.bridge
+    bridge_const = 0.0
+    if bridge is not None:
+        bridge_const = bridge.surface_tension_force() + F.liquid_gravity(
+            s.carried_volume_m3, liq.density_kg_m3, g)
+
+    def rhs(_t: float, state: np.ndarray) -> list[float]:
+        x, v = float(state[0]), float(state[1])
+        total = weight
+        if x < 0.0:
+            if bridge is not None:
+                total += bridge_const + float(bridge.capillary_pressure_force(-x))
+            return [v, total / m]
+        if h_s > 0.0:
+            theta = liq.advancing_angle_rad if v > 0.0 else liq.receding_angle_rad
+            depth = min(x, h_s)
+            total += float(F.buoyancy(depth, r, liq.density_kg_m3, g))
+            total += float(F.surface_tension(depth, r, liq.surface_tension_n_m, theta))
+            total += float(F.drag(depth, v, r, liq.density_kg_m3, liq.viscosity_pa_s))
+            gap = h_s - x
+            if gap > h_r:
+                total += float(F.lubrication(gap, v, r, liq.viscosity_pa_s))
+        overlap = x - h_s
+        if overlap > 0.0:
+            total += min(0.0, float(F.contact_elastic(overlap, k))
+                         + float(F.contact_damping(overlap, v, c)))
+        return [v, total / m]
+
+    def rupture(_t: float, state: np.ndarray) -> float:
+        return state[0] + (s.rupture_height_m if h_s > 0.0 else 0.0)
+
+    rupture.terminal = True  # type: ignore[attr-defined]
+    rupture.direction = -1  # type: ignore[attr-defined]
+
+    def rest(_t: float, state: np.ndarray) -> float:
+        # only in the film: at the contact's turning point v = 0 too
+        in_film = 0.0 <= state[0] < h_s
+        return abs(state[1]) - s.rest_speed_m_s if in_film else 1.0
+
+    rest.terminal = True  # type: ignore[attr-defined]
+    rest.direction = -1  # type: ignore[attr-defined]
+
+    # a dry impact starts at x = 0: start the rupture (return to x = 0) search just inside
+    x_start = 1e-15 if h_s == 0.0 else 0.0
+    sol = solve_ivp(rhs, (0.0, p.numerics.max_time_s), [x_start, v0], method="RK45", rtol=rtol,
+                    atol=[rtol * r, rtol * v0], events=[rupture, rest])
+    nsteps = max(sol.t.size - 1, 0)
+    if sol.t_events[0].size:
+        v_r = -float(sol.y_events[0][0][1])
+        return BaselineResult(max(v_r, 0.0) / v0, False, int(sol.nfev), nsteps)
+    return BaselineResult(0.0, True, int(sol.nfev), nsteps)
+

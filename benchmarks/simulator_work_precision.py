@@ -1,0 +1,201 @@
+"""Benchmark: work-precision of the simulator against a single solve_ivp, and its speed.
+
+For rtol from 1e-3 to 1e-10, |e_n - e_ref| (e_ref: the simulator at rtol 1e-12) against the
+CPU time of one impact, for a dry, a thin-film (100 µm), a thick-film (1 mm) and a thick
+viscous film (1 mm, 300 mPa s, the granule sticks) impact at 2.36 m/s; side by side with
+the baseline of benchmarks/simulator_baseline.py (one RK45 solve_ivp over the whole impact,
+same force functions). Step counts show that neither the 1/gap lubrication singularity,
+the x^1.5 / x^0.25 contact at zero overlap nor the stiffness contrast (5 µs contact, ~1 ms
+film) makes the phase-wise integrator crawl.
+
+Also: the CPU time of one default impact, of a 100-point thickness sweep on one core, and
+the wall time of the same sweep on two processes.
+
+CPU times are the best of ``--repeat`` runs (the machine is shared, the minimum is the
+least disturbed), all measured in this one run. The ratio at equal error compares, for a
+target |e_n error|, the cheapest rtol of each method that reaches it.
+
+Writes benchmarks/results/simulator_work_precision.{md,csv,png}.
+
+Run:  /work/venv/bin/python benchmarks/simulator_work_precision.py [--repeat 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from simulator_baseline import simulate_baseline  # noqa: E402
+
+from simulate.integrate import simulate_impact  # noqa: E402
+from simulate.params import ImpactParams  # noqa: E402
+from simulate.sweep import sweep  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+RTOLS = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
+TARGETS = [1e-4, 1e-6]
+BASE = ImpactParams.paper_default()
+CASES = {
+    "dry": dict(layer_thickness_m=0.0),
+    "thin 100 µm": dict(layer_thickness_m=100e-6),
+    "thick 1 mm": dict(layer_thickness_m=1e-3),
+    "thick 1 mm, 300 mPa s (sticks)": dict(layer_thickness_m=1e-3, viscosity_pa_s=0.3),
+}
+
+
+def best_cpu(func: Callable[[], object], repeat: int, inner: int = 3) -> float:
+    """Smallest mean CPU time (s) of ``inner`` calls over ``repeat`` rounds."""
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.process_time()
+        for _ in range(inner):
+            func()
+        best = min(best, (time.process_time() - t0) / inner)
+    return best
+
+
+def work_precision(repeat: int) -> pd.DataFrame:
+    rows = []
+    for case, changes in CASES.items():
+        base = BASE.replace(**changes)
+        e_ref = simulate_impact(base.replace(rtol=1e-12)).e_n
+        for rtol in RTOLS:
+            ours = simulate_impact(base.replace(rtol=rtol))
+            t_ours = best_cpu(lambda p=base.replace(rtol=rtol): simulate_impact(p), repeat)
+            rows.append({"case": case, "method": "simulator", "rtol": rtol, "e_n": ours.e_n,
+                         "error": abs(ours.e_n - e_ref), "cpu_ms": t_ours * 1e3,
+                         "steps": ours.nsteps, "rejected": ours.nrejected, "nfev": ours.nfev,
+                         "stuck": ours.stuck, "e_ref": e_ref})
+            b = simulate_baseline(base, rtol)
+            t_base = best_cpu(lambda r=rtol: simulate_baseline(base, r), repeat)
+            rows.append({"case": case, "method": "baseline solve_ivp", "rtol": rtol,
+                         "e_n": b.e_n, "error": abs(b.e_n - e_ref), "cpu_ms": t_base * 1e3,
+                         "steps": b.nsteps, "rejected": math.nan, "nfev": b.nfev,
+                         "stuck": b.stuck, "e_ref": e_ref})
+            print(f"{case:32s} rtol {rtol:.0e}: simulator err {rows[-2]['error']:.1e} "
+                  f"{t_ours * 1e3:6.2f} ms {ours.nsteps:4d} steps | baseline err "
+                  f"{rows[-1]['error']:.1e} {t_base * 1e3:6.2f} ms {b.nsteps:5d} steps",
+                  flush=True)
+    return pd.DataFrame(rows)
+
+
+def equal_error_ratios(table: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for case, group in table.groupby("case", sort=False):
+        for target in TARGETS:
+            cheapest = {}
+            for method, g in group.groupby("method"):
+                ok = g[g["error"] <= target]
+                cheapest[method] = ok.loc[ok["cpu_ms"].idxmin()] if len(ok) else None
+            ours, base = cheapest.get("simulator"), cheapest.get("baseline solve_ivp")
+            rows.append({
+                "case": case, "target_error": target,
+                "simulator_ms": ours["cpu_ms"] if ours is not None else math.nan,
+                "simulator_rtol": ours["rtol"] if ours is not None else math.nan,
+                "baseline_ms": base["cpu_ms"] if base is not None else math.nan,
+                "baseline_rtol": base["rtol"] if base is not None else math.nan,
+                "speedup": (base["cpu_ms"] / ours["cpu_ms"]) if (
+                    ours is not None and base is not None) else math.nan})
+    return pd.DataFrame(rows)
+
+
+def speed(repeat: int) -> dict[str, float]:
+    default = best_cpu(lambda: simulate_impact(BASE), repeat, inner=10)
+    with_ledger = best_cpu(lambda: simulate_impact(BASE).energy_residual_j, repeat, inner=10)
+    grid = {"layer_thickness_m": np.linspace(0.0, 1e-3, 100)}
+    ref = sweep(BASE.replace(rtol=1e-12), grid, processes=2)
+    out = {"default_impact_cpu_ms": default * 1e3,
+           "default_impact_with_ledger_cpu_ms": with_ledger * 1e3}
+    for rtol in (1e-9, 1e-6):
+        base = BASE.replace(rtol=rtol)
+        out[f"sweep100_rtol{rtol:.0e}_one_core_cpu_s"] = best_cpu(
+            lambda b=base: sweep(b, grid, processes=1), max(2, repeat // 2), inner=1)
+        t0 = time.perf_counter()
+        table = sweep(base, grid, processes=2)
+        out[f"sweep100_rtol{rtol:.0e}_two_processes_wall_s"] = time.perf_counter() - t0
+        out[f"sweep100_rtol{rtol:.0e}_max_e_n_error"] = float(
+            np.max(np.abs(table["e_n"] - ref["e_n"])))
+    return out
+
+
+def plot(table: pd.DataFrame, path: Path) -> None:
+    fig, axes = plt.subplots(1, len(CASES), figsize=(4.0 * len(CASES), 3.8), sharey=True)
+    for ax, (case, group) in zip(axes, table.groupby("case", sort=False), strict=True):
+        for method, g in group.groupby("method"):
+            err = np.maximum(g["error"].to_numpy(), 1e-16)
+            ax.loglog(g["cpu_ms"], err, marker="o", label=method)
+        for target in TARGETS:
+            ax.axhline(target, color="grey", lw=0.6, ls=":")
+        ax.set_title(case, fontsize=9)
+        ax.set_xlabel("CPU time per impact (ms)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("|e_n - e_ref| (1e-16 = exact)")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("work-precision: phase-wise simulator vs one solve_ivp (RK45)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def markdown(table: pd.DataFrame, ratios: pd.DataFrame, numbers: dict[str, float]) -> str:
+    lines = ["# Simulator work-precision and speed", "",
+             "Generated by `benchmarks/simulator_work_precision.py` (all numbers from one run; "
+             "CPU times are the best of repeated runs on a shared 2-core machine).", "",
+             "## Speed targets", "",
+             "| quantity | measured | target |", "| --- | --- | --- |",
+             f"| one default impact (200 µm, 4.5 mPa s, rtol 1e-9) | "
+             f"{numbers['default_impact_cpu_ms']:.2f} ms CPU | <= 5 ms |",
+             f"| the same with its energy ledger evaluated | "
+             f"{numbers['default_impact_with_ledger_cpu_ms']:.2f} ms CPU | |",
+             *[f"| 100-point thickness sweep 0-1 mm at rtol {r}, one core | "
+               f"{numbers[f'sweep100_rtol{r}_one_core_cpu_s']:.3f} s CPU, max \\|e_n error\\| "
+               f"{numbers[f'sweep100_rtol{r}_max_e_n_error']:.1e} | <= 0.5 s at <= 1e-4 |\n"
+               f"| same sweep on 2 processes | "
+               f"{numbers[f'sweep100_rtol{r}_two_processes_wall_s']:.3f} s wall | both cores |"
+               for r in ("1e-09", "1e-06")], "",
+             "## Speed-up at equal error (cheapest rtol reaching the target)", "",
+             "| case | target \\|e_n error\\| | simulator | baseline | speed-up |",
+             "| --- | --- | --- | --- | --- |"]
+    for r in ratios.itertuples():
+        sim = "—" if math.isnan(r.simulator_ms) else f"{r.simulator_ms:.2f} ms (rtol {r.simulator_rtol:.0e})"
+        bas = "not reached" if math.isnan(r.baseline_ms) else f"{r.baseline_ms:.2f} ms (rtol {r.baseline_rtol:.0e})"
+        sp = "baseline never reaches it" if math.isnan(r.speedup) else f"{r.speedup:.1f}x"
+        lines.append(f"| {r.case} | {r.target_error:.0e} | {sim} | {bas} | {sp} |")
+    lines += ["", "## Work-precision table", "",
+              "| case | method | rtol | \\|e_n error\\| | CPU ms | steps | rejected | RHS evals |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in table.itertuples():
+        rej = "" if isinstance(r.rejected, float) and math.isnan(r.rejected) else int(r.rejected)
+        lines.append(f"| {r.case} | {r.method} | {r.rtol:.0e} | {r.error:.1e} | {r.cpu_ms:.2f} "
+                     f"| {r.steps} | {rej} | {r.nfev} |")
+    lines += ["", "![work-precision](simulator_work_precision.png)", ""]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeat", type=int, default=5, help="rounds per timing (best kept)")
+    args = parser.parse_args()
+    RESULTS.mkdir(exist_ok=True)
+    table = work_precision(args.repeat)
+    ratios = equal_error_ratios(table)
+    numbers = speed(args.repeat)
+    print(ratios.to_string(index=False))
+    for key, value in numbers.items():
+        print(f"{key}: {value:.4g}")
+    table.to_csv(RESULTS / "simulator_work_precision.csv", index=False)
+    plot(table, RESULTS / "simulator_work_precision.png")
+    (RESULTS / "simulator_work_precision.md").write_text(markdown(table, ratios, numbers))
+
+
+if __name__ == "__main__":
+    main()
