@@ -212,7 +212,7 @@ class Rupture:
     ----------
     rule : {"given", "film_withdrawal", "lian", "willett"}
         "given" (default, as in the paper): at ``height_m``. "film_withdrawal": the
-        calibrated rule h_br = c (1 + Θ_r/2) V_cap(h_s)^(1/3). "lian" / "willett": the
+        calibrated rule h_br = c V_cap(h_s)^(1/3). "lian" / "willett": the
         fixed-volume criteria of Lian et al. 1993 / Willett et al. 2000 with the entrained
         volume V_cap(h_s) (they under-predict measured heights 2.5-3x; docs/simulator.md).
     height_m : float
@@ -220,8 +220,8 @@ class Rupture:
         above the film at rupture, > 0. Default 2.0 mm, inside the measured 1.4-2.5 mm for
         250-500 µm layers (paper section 6). Measured heights can be fed back here.
     withdrawal_constant : float
-        The constant c of "film_withdrawal", > 0. Default 2.8 (fits 1.4 mm at 250 µm and
-        2.5 mm at 500 µm to within 10 %, simulator_anchors.md section 3.3).
+        The constant c of "film_withdrawal", > 0. Default 2.8: 1.51 mm at 250 µm and
+        2.30 mm at 500 µm against the measured 1.4-2.5 mm (simulator_anchors.md 3.3).
     """
 
     rule: str = "given"

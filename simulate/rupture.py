@@ -4,9 +4,10 @@ All rules return the rupture height h_br,max: the height of the granule's lowest
 the film surface at rupture (m), i.e. -x at rupture.
 
 * ``given`` (default, as in the paper): a measured or chosen h_br,max.
-* ``film_withdrawal``: h_br = c (1 + Θ/2) V_cap(h_s)^(1/3), the Lian form with a calibration
+* ``film_withdrawal``: h_br = c V_cap(h_s)^(1/3), the Lian scaling with a calibration
   constant c for a bridge fed by the film (c ≈ 2.6 at 250 µm, 3.0 at 500 µm reproduces the
-  measured 1.4-2.5 mm; default 2.8).
+  measured 1.4-2.5 mm; default 2.8, giving 1.51 and 2.30 mm). No contact-angle factor: the
+  constant was calibrated on the measured heights directly.
 * ``lian``: Lian, Thornton & Adams 1993, S_c = (1 + Θ/2) V^(1/3).
 * ``willett``: Willett et al. 2000 eq 15, S_c = R (1 + Θ/2) (V*^(1/3) + 0.1 V*^(2/3)),
   V* = V/R^3.
@@ -54,7 +55,7 @@ def rule_rupture_height(params: ImpactParams) -> float:
         return params.rupture.height_m
     volume = entrained_volume_m3(params)
     if rule == "film_withdrawal":
-        return params.rupture.withdrawal_constant * lian_rupture_distance(volume, theta)
+        return params.rupture.withdrawal_constant * volume ** (1.0 / 3.0)
     if rule == "lian":
         return lian_rupture_distance(volume, theta)
     if rule == "willett":

@@ -1,0 +1,81 @@
+"""Rupture rules (simulator_anchors.md section 3.3, T9) and the toroidal bridge geometry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from simulate.bridge import BridgeGeometry, attraction_limit_height, pinned_wetted_angle
+from simulate.integrate import simulate_impact
+from simulate.params import ImpactParams
+from simulate.rupture import entrained_volume_m3, rule_rupture_height
+
+BASE = ImpactParams.paper_default()
+
+
+@pytest.mark.parametrize(("layer", "lian", "willett"), [(250e-6, 0.538e-3, 0.571e-3),
+                                                         (500e-6, 0.822e-3, 0.900e-3)])
+def test_t9_fixed_volume_rules_with_the_entrained_cap(layer: float, lian: float,
+                                                      willett: float) -> None:
+    p = BASE.replace(layer_thickness_m=layer, receding_angle_rad=0.0)
+    # anchors T9 quote 3 digits: 0.2 % relative
+    assert rule_rupture_height(p.replace(rupture_rule="lian")) == pytest.approx(lian, rel=2e-3)
+    assert rule_rupture_height(p.replace(rupture_rule="willett")) == pytest.approx(willett,
+                                                                                   rel=2e-3)
+
+
+def test_fixed_volume_rules_underpredict_the_measured_heights_film_withdrawal_does_not() -> None:
+    # paper section 6: 1.4-2.5 mm measured for 250-500 µm films (taken as 1.4 mm at 250 µm
+    # and 2.5 mm at 500 µm); at Θ = 0 the fixed-volume rules give 2.4x less or worse (the
+    # anchors' 2.5-3x), at the default receding angle 30° still about 2x less
+    for layer, measured in ((250e-6, 1.4e-3), (500e-6, 2.5e-3)):
+        p = BASE.replace(layer_thickness_m=layer)
+        for rule in ("lian", "willett"):
+            wetting = p.replace(rupture_rule=rule, receding_angle_rad=0.0)
+            assert rule_rupture_height(wetting) < measured / 2.4, rule
+            assert rule_rupture_height(p.replace(rupture_rule=rule)) < measured / 1.9, rule
+        withdrawal = rule_rupture_height(p.replace(rupture_rule="film_withdrawal"))
+        # calibrated to the measurements: within 10 % of them (simulator_anchors.md 3.3)
+        assert withdrawal == pytest.approx(measured, rel=0.1)
+
+
+def test_entrained_volume_is_the_immersed_cap() -> None:
+    p = BASE.replace(layer_thickness_m=250e-6)
+    h, r = 250e-6, 0.875e-3
+    assert entrained_volume_m3(p) == pytest.approx(math.pi * h * h * (3 * r - h) / 3, rel=1e-12)
+    assert entrained_volume_m3(p) == pytest.approx(0.155e-9, rel=5e-3)  # anchors 3.3 table
+
+
+def test_given_rule_ruptures_at_the_given_height() -> None:
+    r = simulate_impact(BASE.replace(rupture_height_m=1.4e-3))
+    assert r.rupture_reason == "rule"
+    assert r.rupture_height_m == 1.4e-3
+    assert -r.sol(r.t_rupture_s)[0, 0] == pytest.approx(1.4e-3, rel=1e-9)
+
+
+def test_lower_rupture_height_gives_higher_restitution() -> None:
+    # the bridge holds the granule back over a shorter distance
+    e = [simulate_impact(BASE.replace(rupture_height_m=h)).e_n for h in (0.5e-3, 1.4e-3, 2.5e-3)]
+    assert e[0] > e[1] > e[2]
+
+
+def test_thin_film_bridge_breaks_at_the_toroidal_limit() -> None:
+    r = simulate_impact(BASE.replace(layer_thickness_m=5e-6))
+    geo = r.bridge_geometry
+    assert geo is not None
+    limit = attraction_limit_height(geo)
+    assert r.rupture_reason == "toroidal_limit" and r.rupture_height_m == pytest.approx(limit)
+    # at the limit the boundary-method force has fallen to zero (root found to 1e-12 m)
+    assert geo.total_force(limit) == pytest.approx(0.0, abs=1e-9 * geo.total_force(0.0))
+
+
+def test_neck_shrinks_as_the_bridge_stretches() -> None:
+    geo = BridgeGeometry(0.875e-3, pinned_wetted_angle(200e-6, 0.875e-3), math.radians(30.0),
+                         43.6e-3)
+    s = np.linspace(0.0, 2e-3, 9)
+    neck = geo.neck_radius_m(s)
+    assert np.all(np.diff(neck) < 0.0) and np.all(neck > 0.0)
+    # the neck is narrower than the wetted circle on the granule
+    assert neck[0] < 0.875e-3 * math.sin(geo.wetted_angle_rad)
