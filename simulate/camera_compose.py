@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -152,8 +152,8 @@ class _Composer:
         if math.isfinite(self.t_rupture):
             x_r, v_r = timeline.state(np.array([self.t_rupture]))
             self.row_rupture = self.row_of(x_r)[0]
-            neck = timeline.neck_radius_m(np.array([self.t_rupture - 1e-9]))[0]
-            neck_px = neck / camera.m_per_px if math.isfinite(neck) else 0.0
+            neck = self.drawn_neck_px(np.array([self.t_rupture - 1e-9]))[0]
+            neck_px = neck if math.isfinite(neck) else 0.0
             self.attach_rupture = renderer.attach_height_px(self.row_rupture, neck_px)
             self.neck_height_rupture = self.neck_height(np.array([neck_px]),
                                                         np.array([self.attach_rupture]))[0]
@@ -171,6 +171,14 @@ class _Composer:
         inviscid = 0.7 * (s.surface_tension_n_m / s.liquid_density_kg_m3) ** (1 / 3) * tau ** (2 / 3)
         viscous = 0.0709 * s.surface_tension_n_m * tau / s.viscosity_pa_s
         return np.minimum(inviscid, viscous)
+
+    def drawn_neck_px(self, t_sim: np.ndarray) -> np.ndarray:
+        """Radius (px) of the neck as drawn: the simulator's, bounded by the pinch-off laws."""
+        neck = self.timeline.neck_radius_m(t_sim) / self.camera.m_per_px
+        if self.camera.pinch_off and math.isfinite(self.t_rupture):
+            neck = np.minimum(neck, self.pinch_radius_m(self.t_rupture - t_sim)
+                              / self.camera.m_per_px)
+        return neck
 
     def row_of(self, x_m: np.ndarray) -> np.ndarray:
         return self.g.surface_row_px - self.g.radius_px + x_m / self.camera.m_per_px
@@ -190,9 +198,7 @@ class _Composer:
         c, g = self.camera, self.g
         x, _ = self.timeline.state(t_sim)
         row, col = self.row_of(x), self.col_of(t_sim)
-        neck = self.timeline.neck_radius_m(t_sim) / c.m_per_px
-        if c.pinch_off and math.isfinite(self.t_rupture):
-            neck = np.minimum(neck, self.pinch_radius_m(self.t_rupture - t_sim) / c.m_per_px)
+        neck = self.drawn_neck_px(t_sim)
         attach = np.array([self.renderer.attach_height_px(r, n) for r, n in zip(row, neck)])
         neck_h = np.where(np.isfinite(neck), self.neck_height(neck, attach), np.nan)
         upper = np.zeros_like(t_sim)
@@ -257,7 +263,8 @@ def _exposure_offsets(composer: _Composer, t_mid: float, camera: CameraSettings)
 
 
 def render_motion(motion: ImpactMotion, spec: DropSpec, camera: CameraSettings = CameraSettings(),
-                  seed: int = 0, rig_seed: int = 0, progress: Any = None) -> RenderedDrop:
+                  seed: int = 0, rig_seed: int = 0,
+                  progress: Callable[[], Any] | None = None) -> RenderedDrop:
     """Render a drop whose motion is given (normally a :class:`SimulationResult`).
 
     Parameters
