@@ -12,8 +12,10 @@ the camera's truth files. The settings:
   full-frame search in every frame (the benchmark drops the prediction, so every frame takes
   the tracker's lost-granule path);
 * every frame vs every 2nd / 3rd frame (a strided view of the recording at fps / k);
-* edge sampling density: 32 / 96 (default) / 192 rays per circle fit (the sub-pixel circle
-  fit's only exposed knob; the tracker offers no other sub-pixel method to switch to).
+* edge sampling density: 32 / 96 (default) / 192 rays per circle fit;
+* sub-pixel circle fit: the default geometric fit (Taubin seed refined by Gauss-Newton with
+  Tukey weights) vs one Gauss-Newton step vs the algebraic Taubin circle alone (the tracker
+  has no switch for it: the benchmark wraps tracking.granule.refine_circle).
 
 The time is reported as the ratio to the decode-only floor (every frame of the 50 files
 decoded, nothing else) measured in the same run. The rest of the chain (stats + compare +
@@ -50,6 +52,7 @@ class Variant:
     stride: int = 1
     full_frame: bool = False
     n_rays: int = 96
+    subpixel: str = "geometric"
 
 
 VARIANTS = (
@@ -60,6 +63,8 @@ VARIANTS = (
     Variant("32 rays", n_rays=32),
     Variant("192 rays", n_rays=192),
     Variant("every 2nd frame, 32 rays", stride=2, n_rays=32),
+    Variant("1 Gauss-Newton step", subpixel="one_step"),
+    Variant("algebraic Taubin only", subpixel="algebraic"),
 )
 
 
@@ -101,6 +106,28 @@ def _full_frame_search(enabled: bool):
         track_module._Loop.predict = original
 
 
+@contextmanager
+def _subpixel_method(method: str):
+    """Swap the geometric refinement of the tracker's circle fit for a cheaper one."""
+    import tracking.granule as granule
+
+    original = granule.refine_circle
+
+    def one_step(rows, cols, seed, **kwargs):
+        return original(rows, cols, seed, **{**kwargs, "n_iter": 1})
+
+    def algebraic(rows, cols, seed, **kwargs):
+        _, cov, weights, rms = one_step(rows, cols, seed, **kwargs)
+        return np.asarray(seed, dtype=float), cov, weights, rms
+
+    granule.refine_circle = {"geometric": original, "one_step": one_step,
+                             "algebraic": algebraic}[method]
+    try:
+        yield
+    finally:
+        granule.refine_circle = original
+
+
 def _chain(path: Path, variant: Variant) -> float:
     """e_n of one recording through the per-drop chain with the variant's settings."""
     from restitution.fit import fit_impact
@@ -129,7 +156,7 @@ def _run_variants(paths: list[Path], e_true: np.ndarray) -> pd.DataFrame:
     for j, path in enumerate(paths):
         for i, variant in enumerate(VARIANTS):
             start = time.process_time()
-            with _full_frame_search(variant.full_frame):
+            with _full_frame_search(variant.full_frame), _subpixel_method(variant.subpixel):
                 try:
                     e_n[i, j] = _chain(path, variant)
                 except Exception as exc:  # a setting that loses a drop is a result, not a crash
@@ -141,7 +168,7 @@ def _run_variants(paths: list[Path], e_true: np.ndarray) -> pd.DataFrame:
         ok = np.isfinite(error)
         rows.append({
             "setting": variant.name, "stride": variant.stride, "full_frame": variant.full_frame,
-            "n_rays": variant.n_rays, "cpu_s": cpu_s[i], "n_failed": int((~ok).sum()),
+            "n_rays": variant.n_rays, "subpixel": variant.subpixel, "cpu_s": cpu_s[i], "n_failed": int((~ok).sum()),
             "median_abs_err": float(np.median(error[ok])) if ok.any() else np.nan,
             "p95_abs_err": float(np.percentile(error[ok], 95)) if ok.any() else np.nan,
             "max_abs_err": float(error[ok].max()) if ok.any() else np.nan,
