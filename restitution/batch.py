@@ -210,6 +210,20 @@ def condition_columns(drops: pd.DataFrame) -> list[str]:
     return [c for c in drops.columns if c not in RESULT_COLUMNS]
 
 
+def _versions() -> dict[str, str]:
+    """Versions of Python and the libraries that shape the numbers (for run.json)."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    found = {"python": platform.python_version()}
+    for name in ("numpy", "pandas", "scipy", "opencv-python-headless", "matplotlib", "dask", "pyarrow"):
+        try:
+            found[name] = version(name)
+        except PackageNotFoundError:
+            continue
+    return found
+
+
 def _outputs_exist(out: Path, row: dict[str, Any], figures: bool) -> bool:
     """Whether every per-drop file of a cached row (track table, figures if wanted) is in DIR."""
     names = [str(row.get("track_file", ""))]
@@ -294,6 +308,7 @@ def process_recordings(
     _write_tables(out, drops)
     write_json(out / "run.json", {
         "wetimpact_version": package_version(),
+        "versions": _versions(),
         "settings": settings_dict,
         "jobs": jobs,
         "scheduler": scheduler,
