@@ -152,10 +152,10 @@ class _Composer:
         if math.isfinite(self.t_rupture):
             x_r, v_r = timeline.state(np.array([self.t_rupture]))
             self.row_rupture = self.row_of(x_r)[0]
-            neck = self.drawn_neck_px(np.array([self.t_rupture - 1e-9]))[0]
-            neck_px = neck if math.isfinite(neck) else 0.0
-            self.attach_rupture = renderer.attach_height_px(self.row_rupture, neck_px)
-            self.neck_height_rupture = self.neck_height(np.array([neck_px]),
+            neck = self.drawn_neck_radius_px(np.array([self.t_rupture - 1e-9]))[0]
+            neck = neck if math.isfinite(neck) else 0.0
+            self.attach_rupture = renderer.attach_height_px(self.row_rupture, neck)
+            self.neck_height_rupture = self.neck_height(np.array([neck]),
                                                         np.array([self.attach_rupture]))[0]
             self.v_rupture_px_s = float(v_r[0]) / camera.m_per_px
 
@@ -172,7 +172,7 @@ class _Composer:
         viscous = 0.0709 * s.surface_tension_n_m * tau / s.viscosity_pa_s
         return np.minimum(inviscid, viscous)
 
-    def drawn_neck_px(self, t_sim: np.ndarray) -> np.ndarray:
+    def drawn_neck_radius_px(self, t_sim: np.ndarray) -> np.ndarray:
         """Radius (px) of the neck as drawn: the simulator's, bounded by the pinch-off laws."""
         neck = self.timeline.neck_radius_m(t_sim) / self.camera.m_per_px
         if self.camera.pinch_off and math.isfinite(self.t_rupture):
@@ -188,17 +188,17 @@ class _Composer:
         shift = s.col_offset_m + s.horizontal_velocity_m_s * t_sim
         return self.camera.col_centre_px + shift / self.camera.m_per_px
 
-    def neck_height(self, neck_px: np.ndarray, attach_px: np.ndarray) -> np.ndarray:
+    def neck_height(self, neck_radius_px: np.ndarray, attach_px: np.ndarray) -> np.ndarray:
         """Neck height above the surface: mid-bridge at first, sinking as the neck thins."""
         c = self.camera
-        thinness = np.clip(neck_px / (c.bridge_top_radius * self.g.radius_px), 0.0, 1.0)
+        thinness = np.clip(neck_radius_px / (c.bridge_top_radius * self.g.radius_px), 0.0, 1.0)
         return (0.3 + 0.2 * thinness) * attach_px
 
     def instants(self, t_sim: np.ndarray) -> Instants:
         c, g = self.camera, self.g
         x, _ = self.timeline.state(t_sim)
         row, col = self.row_of(x), self.col_of(t_sim)
-        neck = self.drawn_neck_px(t_sim)
+        neck = self.drawn_neck_radius_px(t_sim)
         attach = np.array([self.renderer.attach_height_px(r, n) for r, n in zip(row, neck)])
         neck_h = np.where(np.isfinite(neck), self.neck_height(neck, attach), np.nan)
         upper = np.zeros_like(t_sim)
@@ -221,7 +221,7 @@ class _Composer:
                 alive = after & (height > c.satellite_fraction * g.radius_px)
                 sat_row = np.where(alive, g.surface_row_px - height, np.nan)
                 sat_col = np.where(alive, self.col_of(np.full_like(t_sim, self.t_rupture)), np.nan)
-        return Instants(row_px=row, col_px=col, neck_px=neck, neck_height_px=neck_h,
+        return Instants(row_px=row, col_px=col, neck_radius_px=neck, neck_height_px=neck_h,
                         upper_remnant_px=upper, lower_remnant_px=lower,
                         satellite_row_px=sat_row, satellite_col_px=sat_col)
 
@@ -353,7 +353,7 @@ def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float, n_frame
     x, v = timeline.state(t_sim)
     s = composer.instants(t_sim)
     row, col = scene_to_image(camera, composer.row_of(x), composer.col_of(t_sim))
-    bridge = np.isfinite(s.neck_px)
+    bridge = np.isfinite(s.neck_radius_px)
     neck_row, _ = scene_to_image(camera, composer.g.surface_row_px - s.neck_height_px, s.col_px)
     mean_row, mean_col, blur = np.empty(n_frames), np.empty(n_frames), np.empty(n_frames)
     for i, t_mid in enumerate(t_sim):
@@ -373,7 +373,7 @@ def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float, n_frame
         "v_m_s": v,
         "phase": timeline.phase(t_sim).astype(str),
         "bridge": bridge,
-        "neck_px": np.where(bridge, 2.0 * s.neck_px, np.nan),
+        "neck_px": np.where(bridge, 2.0 * s.neck_radius_px, np.nan),
         "neck_row_px": np.where(bridge, neck_row, np.nan),
         "row_mm": row * camera.mm_per_px,
         "col_mm": col * camera.mm_per_px,

@@ -5,9 +5,11 @@ sensor, with the specular core of the granule as extra light), then
 
     signal = illumination(row, col) x flicker(t) x blur(mean over the exposure of T)
 
-and finally shot + read noise and quantisation. Everything that does not move (film band,
-wall and its texture, dust on the optics) is rendered and blurred once per drop; each frame
-re-renders only a box around the granule, the bridge and the meniscus and pastes it in.
+and finally shot + read noise and quantisation. Illumination includes the pixels' fixed
+gain pattern; a camera tilt rotates the blurred scene about the frame centre (bilinear).
+Everything that does not move (film band, wall and its texture, dust on the optics) is
+rendered and blurred once per drop; each frame re-renders only boxes around the granule,
+the bridge and meniscus, and the satellite, and pastes them in.
 
 Anti-aliasing is analytic: a disc's coverage of a pixel is ``clip(R + 0.5 - distance, 0, 1)``
 (a signed-distance edge whose half level lies exactly on the circle), and an axisymmetric
@@ -38,8 +40,8 @@ class Instants:
     ----------
     row_px, col_px : ndarray
         Granule centre.
-    neck_px : ndarray
-        Neck *radius* of the liquid bridge (NaN: no bridge).
+    neck_radius_px : ndarray
+        Neck radius of the liquid bridge (NaN: no bridge).
     neck_height_px : ndarray
         Height of the neck above the film surface.
     upper_remnant_px, lower_remnant_px : ndarray
@@ -50,7 +52,7 @@ class Instants:
 
     row_px: np.ndarray
     col_px: np.ndarray
-    neck_px: np.ndarray
+    neck_radius_px: np.ndarray
     neck_height_px: np.ndarray
     upper_remnant_px: np.ndarray
     lower_remnant_px: np.ndarray
@@ -267,7 +269,7 @@ class SceneRenderer:
             boxes.append([g.surface_row_px - self._pad, 2 * g.surface_row_px - top + reach,
                           left, right])
         liquid = g.wet and (bottom + R > g.surface_row_px - 2 * c.meniscus_height * R
-                            or np.isfinite(s.neck_px).any() or np.any(s.lower_remnant_px > 0)
+                            or np.isfinite(s.neck_radius_px).any() or np.any(s.lower_remnant_px > 0)
                             or np.any(s.upper_remnant_px > 0))
         if liquid:
             spread = self._meniscus_reach - reach
@@ -333,8 +335,8 @@ class SceneRenderer:
         c, g = self.camera, self.geometry
         R = g.radius_px
         depth = s.row_px[k] + R - g.surface_row_px
-        if np.isfinite(s.neck_px[k]):
-            half_width, peak = self._foot_radius(s.neck_px[k]), c.meniscus_height * R
+        if np.isfinite(s.neck_radius_px[k]):
+            half_width, peak = self._foot_radius(s.neck_radius_px[k]), c.meniscus_height * R
         elif s.lower_remnant_px[k] > 0:
             decay = s.lower_remnant_px[k] / max(s.neck_height_px[k], 1e-9)
             half_width, peak = c.bridge_foot_radius * R, c.meniscus_height * R * min(decay, 1.0)
@@ -346,21 +348,21 @@ class SceneRenderer:
         outside = np.maximum(np.abs(cols - s.col_px[k]) - half_width, 0.0)
         return peak * np.exp(-outside / (c.meniscus_length * R))
 
-    def _foot_radius(self, neck_px: float) -> float:
+    def _foot_radius(self, neck_radius_px: float) -> float:
         """Radius of the bridge foot on the film: never narrower than 1.3 necks."""
-        return max(self.camera.bridge_foot_radius * self.geometry.radius_px, 1.3 * neck_px)
+        return max(self.camera.bridge_foot_radius * self.geometry.radius_px, 1.3 * neck_radius_px)
 
-    def _top_radius(self, neck_px: float) -> float:
+    def _top_radius(self, neck_radius_px: float) -> float:
         """Radius of the wetted circle on the granule: at least 1.15 necks, below R."""
         R = self.geometry.radius_px
-        return min(max(self.camera.bridge_top_radius * R, 1.15 * neck_px), 0.95 * R)
+        return min(max(self.camera.bridge_top_radius * R, 1.15 * neck_radius_px), 0.95 * R)
 
-    def attach_height_px(self, row_px: float, neck_px: float) -> float:
+    def attach_height_px(self, row_px: float, neck_radius_px: float) -> float:
         """Height above the film surface of the wetted circle where the bridge meets the granule."""
         g = self.geometry
         R = g.radius_px
         bottom_height = g.surface_row_px - (row_px + R)
-        top = self._top_radius(neck_px) if np.isfinite(neck_px) else self.camera.bridge_top_radius * R
+        top = self._top_radius(neck_radius_px) if np.isfinite(neck_radius_px) else self.camera.bridge_top_radius * R
         return bottom_height + R - math.sqrt(max(R**2 - top**2, 0.0))
 
     def _liquid(self, s: Instants, k: int, rows: np.ndarray,
@@ -368,14 +370,14 @@ class SceneRenderer:
         """Transmission of the bridge, its remnants and the satellite droplet at instant k."""
         c, g = self.camera, self.geometry
         R = g.radius_px
-        if not (np.isfinite(s.neck_px[k]) or s.lower_remnant_px[k] > 0
+        if not (np.isfinite(s.neck_radius_px[k]) or s.lower_remnant_px[k] > 0
                 or s.upper_remnant_px[k] > 0 or np.isfinite(s.satellite_row_px[k])):
             return 1.0
         height = g.surface_row_px - rows  # (n_rows, 1), px above the flat surface
         axis = s.col_px[k]
         profile = None  # radius (px) of the axisymmetric liquid per row, 0 where none
-        if np.isfinite(s.neck_px[k]):
-            neck = s.neck_px[k]
+        if np.isfinite(s.neck_radius_px[k]):
+            neck = s.neck_radius_px[k]
             top_h = self.attach_height_px(s.row_px[k], neck)
             neck_h = min(s.neck_height_px[k], 0.9 * top_h)
             foot, top = self._foot_radius(neck), self._top_radius(neck)

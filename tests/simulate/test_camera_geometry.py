@@ -24,7 +24,7 @@ CLEAN = CameraSettings(noise=False, dust_specks=0, specular_core=0.0, mirror_str
 def _instants(row: float, col: float, n: int = 1, **liquid: float) -> Instants:
     nan = np.full(n, np.nan)
     zero = np.zeros(n)
-    fields = dict(row_px=np.full(n, row), col_px=np.full(n, col), neck_px=nan,
+    fields = dict(row_px=np.full(n, row), col_px=np.full(n, col), neck_radius_px=nan,
                   neck_height_px=nan, upper_remnant_px=zero, lower_remnant_px=zero,
                   satellite_row_px=nan, satellite_col_px=nan)
     fields.update({key: np.full(n, value) for key, value in liquid.items()})
@@ -106,7 +106,7 @@ def test_bridge_neck_keeps_its_area(neck: float) -> None:
     granule_row = geometry.surface_row_px - 35.0 - 60.0  # bottom 60 px above the film
     attach = renderer.attach_height_px(granule_row, neck)
     neck_height = float(round(0.4 * attach))  # a whole number: the neck on a row centre
-    dark = _darkness(renderer, _instants(granule_row, 128.0, neck_px=neck,
+    dark = _darkness(renderer, _instants(granule_row, 128.0, neck_radius_px=neck,
                                          neck_height_px=neck_height))
     removed = dark[int(geometry.surface_row_px - neck_height)].sum()
     # 1e-6: the column coverage per row is the exact interval overlap
