@@ -131,7 +131,8 @@ def draw_scatter(params: ImpactParams, scatter: DropScatter,
                                            + scatter.layer_thickness_m * z[1], 1e-6)
     contact = params.contact
     if contact.damping_alpha is not None:
-        changes["contact_damping_alpha"] = max(contact.damping_alpha * (1 + scatter.alpha_d * z[2]), 0.0)
+        changes["contact_damping_alpha"] = max(
+            contact.damping_alpha * (1 + scatter.alpha_d * z[2]), 0.0)
     else:
         changes["contact_dry_restitution"] = float(np.clip(
             contact.dry_restitution * (1 - scatter.alpha_d * z[2]), 0.05, 1.0))

@@ -168,7 +168,8 @@ class _Composer:
         """
         s = self.spec
         tau = np.clip(before_s, 0.0, None)
-        inviscid = 0.7 * (s.surface_tension_n_m / s.liquid_density_kg_m3) ** (1 / 3) * tau ** (2 / 3)
+        capillary_speed = (s.surface_tension_n_m / s.liquid_density_kg_m3) ** (1 / 3)
+        inviscid = 0.7 * capillary_speed * tau ** (2 / 3)
         viscous = 0.0709 * s.surface_tension_n_m * tau / s.viscosity_pa_s
         return np.minimum(inviscid, viscous)
 

@@ -137,7 +137,8 @@ def _window(rows: np.ndarray, cols: np.ndarray, row: float, col: float,
 def _row_slice(rows: np.ndarray, low: float, high: float) -> slice:
     """Index slice of a box's (consecutive) rows whose centres lie in [low, high]."""
     r0, n = int(rows[0, 0]), rows.shape[0]
-    return slice(min(max(int(math.ceil(low)) - r0, 0), n), min(max(int(math.floor(high)) + 1 - r0, 0), n))
+    return slice(min(max(int(math.ceil(low)) - r0, 0), n),
+                 min(max(int(math.floor(high)) + 1 - r0, 0), n))
 
 
 class SceneRenderer:
@@ -276,12 +277,15 @@ class SceneRenderer:
             boxes.append([top - reach, g.wall_row_px + self._pad, left - spread, right + spread])
         if np.isfinite(s.satellite_row_px).any():
             drop = c.satellite_fraction * R + self._pad
-            boxes.append([np.nanmin(s.satellite_row_px) - drop, np.nanmax(s.satellite_row_px) + drop,
-                          np.nanmin(s.satellite_col_px) - drop, np.nanmax(s.satellite_col_px) + drop])
+            boxes.append([np.nanmin(s.satellite_row_px) - drop,
+                          np.nanmax(s.satellite_row_px) + drop,
+                          np.nanmin(s.satellite_col_px) - drop,
+                          np.nanmax(s.satellite_col_px) + drop])
         merged: list[list[float]] = []
         for box in boxes:
             for other in merged:
-                if box[0] <= other[1] and other[0] <= box[1] and box[2] <= other[3] and other[2] <= box[3]:
+                if (box[0] <= other[1] and other[0] <= box[1]
+                        and box[2] <= other[3] and other[2] <= box[3]):
                     other[:] = [min(box[0], other[0]), max(box[1], other[1]),
                                 min(box[2], other[2]), max(box[3], other[3])]
                     break
@@ -312,7 +316,8 @@ class SceneRenderer:
             rest = rest * self._liquid(s, k, rows, cols)
         reach = R * (1.0 + 1.5 * c.asphericity) + 2.0
         mirror_row = 2 * g.surface_row_px - row
-        if c.mirror_strength > 0 and mirror_row - reach < rows[-1, 0] and rows[-1, 0] > g.surface_row_px:
+        mirror_in_box = mirror_row - reach < rows[-1, 0] and rows[-1, 0] > g.surface_row_px
+        if c.mirror_strength > 0 and mirror_in_box:
             rest = rest.copy()
             window = _window(rows, cols, mirror_row, col, reach)
             mirror, _ = lobed_coverage(-rows[window[0]], cols[:, window[1]], -mirror_row, col, R,
@@ -362,7 +367,8 @@ class SceneRenderer:
         g = self.geometry
         R = g.radius_px
         bottom_height = g.surface_row_px - (row_px + R)
-        top = self._top_radius(neck_radius_px) if np.isfinite(neck_radius_px) else self.camera.bridge_top_radius * R
+        top = (self._top_radius(neck_radius_px) if np.isfinite(neck_radius_px)
+               else self.camera.bridge_top_radius * R)
         return bottom_height + R - math.sqrt(max(R**2 - top**2, 0.0))
 
     def _liquid(self, s: Instants, k: int, rows: np.ndarray,

@@ -34,7 +34,8 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float
 @click.option("--velocity", type=float, default=2.36, show_default=True, callback=_positive,
               help="Impact velocity at the film surface in m/s.")
 @click.option("--rupture-height-mm", type=float, default=2.0, show_default=True,
-              callback=_positive, help="Height of the granule above the film at bridge rupture, mm.")
+              callback=_positive,
+              help="Height of the granule above the film at bridge rupture, mm.")
 @click.option("--alpha-d", type=float, default=0.23, show_default=True, callback=_non_negative,
               help="Tsuji damping coefficient alpha_d of the wall contact.")
 @click.option("--format", "fmt", type=click.Choice(["avi", "tiff", "mraw"]), default="avi",

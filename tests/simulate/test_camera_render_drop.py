@@ -58,7 +58,8 @@ def test_background_noise_is_shot_plus_read_noise(wet) -> None:
     diff = patch[1:] - patch[:-1]  # removes illumination, dust and flicker differences ~1 DN
     level = patch.mean() / camera.full_scale
     electrons = level * camera.full_well_e
-    expected = math.sqrt(electrons + camera.read_noise_e**2) / camera.full_well_e * camera.full_scale
+    expected = (math.sqrt(electrons + camera.read_noise_e**2) / camera.full_well_e
+                * camera.full_scale)
     expected = math.sqrt(expected**2 + 1 / 12)  # plus 8-bit rounding
     measured = diff.std() / math.sqrt(2)
     # 10 %: frame-to-frame flicker adds < 0.3 DN in quadrature; 30k samples give 0.4 % error
@@ -72,7 +73,8 @@ def test_lamp_flicker_has_the_set_amplitude_and_frequency() -> None:
     assert drop.summary["stuck"] and len(drop.frames) == 120
     mean = drop.frames[:, 5:60, 5:120].mean(axis=(1, 2))
     t = drop.truth.t_s.to_numpy()
-    design = np.column_stack([np.ones_like(t), np.sin(2 * np.pi * 100 * t), np.cos(2 * np.pi * 100 * t)])
+    phase = 2 * np.pi * 100 * t
+    design = np.column_stack([np.ones_like(t), np.sin(phase), np.cos(phase)])
     coef, *_ = np.linalg.lstsq(design, mean, rcond=None)
     amplitude = math.hypot(coef[1], coef[2]) / coef[0]
     # 15 %: 3 flicker periods of noisy means (shot noise averages to 0.01 DN per frame)

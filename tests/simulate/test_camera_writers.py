@@ -1,4 +1,4 @@
-"""Writers: AVI with a wrong 30 fps header, ImageJ TIFF, Photron MRAW + .cihx; sidecar and truth files."""
+"""Writers: AVI with a wrong 30 fps header, ImageJ TIFF, Photron MRAW + .cihx; sidecar, truth."""
 
 from __future__ import annotations
 
