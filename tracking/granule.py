@@ -85,6 +85,11 @@ class RayGrid:
     d_col: np.ndarray
     from_down_rad: np.ndarray
 
+    def __post_init__(self) -> None:
+        # Sample offsets along every ray (float32), so a frame needs one addition per axis.
+        object.__setattr__(self, "_row_offsets", (self.d_row[:, None] * self.offsets_px[None, :]).astype(np.float32))
+        object.__setattr__(self, "_col_offsets", (self.d_col[:, None] * self.offsets_px[None, :]).astype(np.float32))
+
     @classmethod
     def make(cls, n_rays: int, half_width_px: float, step_px: float = 0.5) -> "RayGrid":
         """Rays evenly spaced in angle (the first half a step off straight down) and samples
@@ -134,17 +139,22 @@ def edge_points(
         Rays that were not excluded up front (the denominator of the arc fraction).
     """
     d_row, d_col = grid.d_row, grid.d_col
+    row_off, col_off = grid._row_offsets, grid._col_offsets
     ray_ids = np.arange(d_row.size)
     if excluded_half_angle_rad > 0:
         keep = grid.from_down_rad >= excluded_half_angle_rad
         d_row, d_col, ray_ids = d_row[keep], d_col[keep], ray_ids[keep]
+        row_off, col_off = row_off[keep], col_off[keep]
     radii = radius_px + grid.offsets_px
     h, w = norm.shape
-    map_row = ((centre[0] - origin[0]) + d_row[:, None] * radii[None, :]).astype(np.float32)
-    map_col = ((centre[1] - origin[1]) + d_col[:, None] * radii[None, :]).astype(np.float32)
+    base_row = ((centre[0] - origin[0]) + d_row * radius_px).astype(np.float32)
+    base_col = ((centre[1] - origin[1]) + d_col * radius_px).astype(np.float32)
+    map_row = row_off + base_row[:, None]
+    map_col = col_off + base_col[:, None]
     # A ray is a straight segment: it lies in the region iff both its ends do.
-    ends_r, ends_c = map_row[:, [0, -1]], map_col[:, [0, -1]]
-    inside = ((ends_r >= 0) & (ends_r <= h - 1) & (ends_c >= 0) & (ends_c <= w - 1)).all(axis=1)
+    lo_r, hi_r = np.minimum(map_row[:, 0], map_row[:, -1]), np.maximum(map_row[:, 0], map_row[:, -1])
+    lo_c, hi_c = np.minimum(map_col[:, 0], map_col[:, -1]), np.maximum(map_col[:, 0], map_col[:, -1])
+    inside = (lo_r >= 0) & (hi_r <= h - 1) & (lo_c >= 0) & (hi_c <= w - 1)
     prof = cv2.remap(norm, map_col, map_row, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     # The edge of a dark disc under any symmetric blur is where the profile crosses halfway
     # between the disc's level just inside the edge and the background's just outside. The
@@ -162,8 +172,8 @@ def edge_points(
     full = idx.size >= 0.9 * grid.d_row.size and not np.any(centre[0] + d_row[idx] * r_edge >= max_row_px)
     if full:
         n_s = prof.shape[1]
-        k3, k4 = np.clip(k - round(3.0 / step), 0, n_s - 1), np.clip(k - round(4.0 / step), 0, n_s - 1)
-        k_out = np.clip(k + 1 + round(3.0 / step), 0, n_s - 1)
+        k3, k4 = np.maximum(k - round(3.0 / step), 0), np.maximum(k - round(4.0 / step), 0)
+        k_out = np.minimum(k + 1 + round(3.0 / step), n_s - 1)
         in3, in4 = fast_median(prof[idx, k3]), fast_median(prof[idx, k4])
         level = 0.5 * (in3 + 3.0 * (in3 - in4) + fast_median(prof[idx, k_out]))
         idx, k, r_edge = _crossings(prof, radii, level, inside)
@@ -282,26 +292,44 @@ def refine_circle(
     shape = 0.0 if shape_px is None else shape_px
     for it in range(n_iter):
         dr, dc = rows - p[0], cols - p[1]
-        dist = np.sqrt(dr * dr + dc * dc) + 1e-12
+        dist = np.hypot(dr, dc) + 1e-12
         resid = dist - p[2] - shape
         # Tukey biweight with c = 4.685 robust sigmas; the 0.05 px floor keeps noise-free
         # synthetic edges from rejecting everything.
         scale = max(1.4826 * fast_median(np.abs(resid)), 0.05)
-        u = resid * (1.0 / (4.685 * scale))
-        w = np.clip(1.0 - u * u, 0.0, None) ** 2
-        np.divide(-dr, dist, out=jac[:, 0])
-        np.divide(-dc, dist, out=jac[:, 1])
+        u2 = np.square(resid * (1.0 / (4.685 * scale)))
+        w = np.square(np.maximum(1.0 - u2, 0.0))
+        np.divide(dr, dist, out=jac[:, 0])
+        np.divide(dc, dist, out=jac[:, 1])
+        jac[:, :2] *= -1.0
         jw = jac * w[:, None]
-        normal = jac.T @ jw
-        step = np.linalg.solve(normal, -(jw.T @ resid))
+        inverse = _inverse_3x3(jac.T @ jw)
+        step = inverse @ -(jw.T @ resid)
         p += step
         if np.abs(step).max() < 1e-3 or it == n_iter - 1:
             break
     # Covariance at the last linearisation (the final step is below 1e-3 px).
     dof = max(float(w.sum()) - 3.0, 1.0)
     var = float((w * resid * resid).sum()) / dof
-    cov = np.linalg.inv(normal) * var
-    return p, cov, w, float(np.sqrt(var))
+    return p, inverse * var, w, float(np.sqrt(var))
+
+
+def _inverse_3x3(m: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric positive-definite 3 x 3 matrix by cofactors (a fraction of the
+    cost of :func:`numpy.linalg.inv` for one small matrix per frame).
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If the matrix is singular (all points on a line, or too few of them).
+    """
+    (a, b, c), (_, e, f), (_, _, i) = m.tolist()
+    co_a, co_b, co_c = e * i - f * f, c * f - b * i, b * f - c * e
+    det = a * co_a + b * co_b + c * co_c
+    if not abs(det) > 1e-12 * abs(a * e * i):
+        raise np.linalg.LinAlgError("singular normal matrix in the circle fit")
+    inv = [[co_a, co_b, co_c], [co_b, a * i - c * c, b * c - a * f], [co_c, b * c - a * f, a * e - b * b]]
+    return np.array(inv) / det
 
 
 def fit_granule(
