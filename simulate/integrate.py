@@ -56,8 +56,8 @@ def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
     steps_left = num.max_steps
     while True:
         spec = SEGMENTS[name]
-        if spec.name == "bridge" and setup.rupture_height_m <= 0.0:
-            return records, "rebound", ""  # no bridge can form: rupture at the surface
+        if spec.name == "bridge" and not setup.attraction_limit_m > 0.0:
+            spec = SEGMENTS["bridge_stretched"]  # the toroidal bridge never attracts
         origin = setup.origin_m(spec)
         y = x - origin
         if spec.name == "dry_flight" and y <= 0.0:
@@ -139,8 +139,6 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
         rupture_t = math.nan
     surface_t = t_events.get("surface", math.nan)
     ruptured = not stuck and not setup.dry
-    if ruptured and math.isnan(rupture_t):
-        rupture_t = surface_t  # the bridge could not form at all (toroidal limit 0)
     detail = f"{records[-1].run.event or records[-1].run.status} in {records[-1].spec.name}"
     if not stuck:
         detail = "the granule left the dry wall" if setup.dry else "the bridge ruptured"
@@ -153,7 +151,8 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
         t_emerge_s=surface_t if not setup.dry else math.nan,
         t_rupture_s=rupture_t,
         rupture_height_m=setup.rupture_height_m if ruptured else math.nan,
-        rupture_reason=setup.rupture_reason if ruptured else "",
+        rupture_rule=params.rupture.rule if ruptured else "",
+        attraction_limit_m=setup.attraction_limit_m,
         t_end_s=last.t_end, phases=tuple(spans), t_events=t_events, kinetic_impact_j=ke0,
         kinetic_rebound_j=ke_r, status=status, message=message,
         nfev=sum(r.run.nfev for r in records), nsteps=sum(r.run.nsteps for r in records),

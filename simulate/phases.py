@@ -14,6 +14,10 @@ relative tolerance must bite); interval IV uses origin 0, so y = -s (s: height a
 
 A dry impact (h_s = 0) runs only gravity + contact and a free flight back to x = 0.
 
+The bridge (interval IV) attracts the granule while the toroidal boundary-method force does;
+past that height (:func:`simulate.bridge.attraction_limit_height`) the stretched bridge is
+taken to carry no force (a pendular bridge never pushes) until the rupture rule's height.
+
 A film thicker than the granule closes over its top at x = 2R, where the surface tension
 of Eq (2) vanishes like sqrt(2R - x): the ``immersed`` event restarts the segment there.
 
@@ -41,7 +45,7 @@ from simulate import forces as F
 from simulate.fused_rhs import fused_acceleration
 from simulate.bridge import BridgeGeometry, attraction_limit_height, pinned_wetted_angle
 from simulate.params import ImpactParams
-from simulate.rupture import entrained_volume_m3, rupture_height
+from simulate.rupture import entrained_volume_m3, rule_rupture_height
 from simulate.stepper import Event
 from simulate.tsuji import damping_from_restitution
 
@@ -108,6 +112,10 @@ SEGMENTS: dict[str, SegmentSpec] = {s.name: s for s in (
                  ("no_escape", "stuck"), ("immersed", "emergence_lubricated"))),
     SegmentSpec("bridge", "bridge",
                 ("gravity", "surface_tension", "capillary_pressure", "liquid_gravity"),
+                (("rupture", "rebound"), ("attraction_lost", "bridge_stretched"),
+                 ("apex", "stuck"))),
+    # past the toroidal attraction limit: the bridge stretches on without force
+    SegmentSpec("bridge_stretched", "bridge", ("gravity", "liquid_gravity"),
                 (("rupture", "rebound"), ("apex", "stuck"))),
     # dry wall: contact and the free flight back to x = 0
     SegmentSpec("dry_contact", "contact", ("gravity", "contact_elastic", "contact_damping"),
@@ -132,7 +140,7 @@ class ImpactSetup:
     rest_speed_m_s: float
     bridge: BridgeGeometry | None
     rupture_height_m: float
-    rupture_reason: str
+    attraction_limit_m: float
     carried_volume_m3: float
     hertz_overlap_m: float
 
@@ -187,20 +195,20 @@ def build_setup(params: ImpactParams) -> ImpactSetup:
     h_s = params.layer.thickness_m
     v0 = params.impact_velocity_m_s
     bridge = None
-    rupture_m, reason = math.nan, "dry"
+    rupture_m, limit = math.nan, math.nan
     if h_s > 0.0:
         bridge = BridgeGeometry(radius, pinned_wetted_angle(h_s, radius),
                                 params.liquid.receding_angle_rad,
                                 params.liquid.surface_tension_n_m)
         limit = attraction_limit_height(bridge) if params.liquid.surface_tension_n_m > 0.0 \
             and "capillary_pressure" not in params.disabled_forces else math.inf
-        rupture_m, reason = rupture_height(params, limit)
+        rupture_m = rule_rupture_height(params)
     return ImpactSetup(
         params=params, mass_kg=mass, radius_m=radius, stiffness_n_m1_5=k,
         damping_alpha=alpha, damping_n_s_m1_25=F.damping_constant(alpha, mass, k),
         layer_m=h_s, cutoff_m=params.layer.lubrication_cutoff_m,
         rest_speed_m_s=params.numerics.rest_fraction * v0,
-        bridge=bridge, rupture_height_m=rupture_m, rupture_reason=reason,
+        bridge=bridge, rupture_height_m=rupture_m, attraction_limit_m=limit,
         carried_volume_m3=entrained_volume_m3(params) if h_s > 0.0 else 0.0,
         hertz_overlap_m=(5.0 * mass * v0 * v0 / (4.0 * k)) ** 0.4)
 
@@ -316,6 +324,9 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
             events.append(Event(name, lambda y, v: y - top, direction))
         elif name == "no_escape":
             events.append(_no_escape_event(setup, segment))
+        elif name == "attraction_lost":
+            s_lim = setup.attraction_limit_m
+            events.append(Event(name, lambda y, v: y + s_lim, -1))
         elif name == "apex":  # the upward motion ends (v: - -> +)
             events.append(Event(name, lambda y, v: v, 1))
         elif name == "reversal":  # the downward motion ends (v: + -> -)

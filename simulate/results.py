@@ -115,9 +115,12 @@ class SimulationResult:
         rupture (s); NaN if it did not happen.
     rupture_height_m : float
         Height of the lowest point above the film at rupture, -x (m); NaN if none.
-    rupture_reason : str
-        "rule" (the chosen rupture rule decided), "toroidal_limit" (the bridge stopped
-        attracting first), or "" when there was no rupture.
+    rupture_rule : str
+        The rupture rule that set the height ("given", "film_withdrawal", "lian",
+        "willett"), or "" when there was no rupture.
+    attraction_limit_m : float
+        Height up to which the toroidal bridge attracts (m); beyond it the bridge stretches
+        without force until rupture. inf if it always attracts, NaN on a dry wall.
     t_end_s : float
         End of the simulated span (s).
     max_overlap_m : float
@@ -155,7 +158,8 @@ class SimulationResult:
     t_emerge_s: float
     t_rupture_s: float
     rupture_height_m: float
-    rupture_reason: str
+    rupture_rule: str
+    attraction_limit_m: float
     t_end_s: float
     phases: tuple[PhaseSpan, ...]
     t_events: dict[str, float]
@@ -256,7 +260,12 @@ class SimulationResult:
                              "phase": np.asarray(PHASES, dtype=object)[phase]})
 
     def neck_radius_m(self, t: Any) -> np.ndarray:
-        """Neck radius of the toroidal bridge at times t (m); NaN where there is no bridge."""
+        """Neck radius of the bridge at times t (m); NaN where there is no bridge.
+
+        The toroidal meniscus radius R2 up to the attraction limit; past it (a stretched
+        bridge without force) it narrows linearly to zero at the rupture height, a drawing
+        aid rather than a model.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.full(t.shape, np.nan)
         if self.bridge_geometry is None or math.isnan(self.t_emerge_s):
@@ -264,15 +273,22 @@ class SimulationResult:
         in_bridge = (t >= self.t_emerge_s) & (t <= self.t_end_s) & (
             self.dense.phase_at(t) == PHASES.index("bridge"))
         if np.any(in_bridge):
-            height = -self.sol(t[in_bridge])[0]
-            out[in_bridge] = neck_radius_series(self.bridge_geometry, np.maximum(height, 0.0))
+            height = np.maximum(-self.sol(t[in_bridge])[0], 0.0)
+            limit, top = self.attraction_limit_m, self.setup.rupture_height_m
+            toroidal = np.minimum(height, limit)
+            neck = neck_radius_series(self.bridge_geometry, toroidal)
+            stretched = height > limit
+            if np.any(stretched):
+                scale = np.clip((top - height[stretched]) / max(top - limit, 1e-300), 0.0, 1.0)
+                neck[stretched] = neck[stretched] * scale
+            out[in_bridge] = neck
         return out
 
     def summary(self) -> dict[str, Any]:
         """The scalar outcomes as a plain dict (SI; for tables and JSON)."""
         keys = ("e_n", "stuck", "v_impact_m_s", "v_rebound_m_s", "t_wall_contact_s",
                 "t_wall_release_s", "t_emerge_s", "t_rupture_s", "rupture_height_m",
-                "rupture_reason", "t_end_s", "max_overlap_m", "energy_residual_j",
+                "rupture_rule", "attraction_limit_m", "t_end_s", "max_overlap_m", "energy_residual_j",
                 "kinetic_impact_j", "kinetic_rebound_j", "potential_gain_j",
                 "dissipated_total_j", "status", "message", "nfev", "nsteps", "nrejected")
         out = {k: getattr(self, k) for k in keys}

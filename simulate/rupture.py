@@ -17,13 +17,11 @@ cap immersed at full penetration, V = V_cap(min(h_s, 2R)). With it Lian and Will
 0.5-0.9 mm for 250-500 µm films, 2.5-3x below the measured 1.4-2.5 mm (the bridge is fed by
 the film, not a fixed volume): they are offered for comparison, not as defaults.
 
-Whatever the rule, the bridge cannot outlast the toroidal attraction limit
-(:func:`simulate.bridge.attraction_limit_height`).
+The bridge force itself comes from the toroidal meniscus (:mod:`simulate.bridge`); past its
+attraction limit the bridge stretches on without force until the rule's height.
 """
 
 from __future__ import annotations
-
-import math
 
 from simulate.forces import immersed_cap_volume
 from simulate.params import ImpactParams
@@ -61,19 +59,3 @@ def rule_rupture_height(params: ImpactParams) -> float:
     if rule == "willett":
         return willett_rupture_distance(volume, params.granule.radius_m, theta)
     raise ValueError(f"parameter `rupture.rule` = {rule!r} is not a known rule")  # pragma: no cover
-
-
-def rupture_height(params: ImpactParams, attraction_limit_m: float) -> tuple[float, str]:
-    """The height at which the bridge breaks (m) and which limit decided it.
-
-    Returns
-    -------
-    height_m : float
-        min(rule height, toroidal attraction limit).
-    reason : str
-        ``"rule"`` or ``"toroidal_limit"``.
-    """
-    height = rule_rupture_height(params)
-    if attraction_limit_m < height:
-        return (max(attraction_limit_m, 0.0), "toroidal_limit")
-    return (height, "rule") if math.isfinite(height) else (attraction_limit_m, "toroidal_limit")

@@ -124,7 +124,8 @@ def _print_human(result: Any) -> None:
                f"max overlap {_fmt(s['max_overlap_m'], 1e6, 'µm')}")
     click.echo(f"  film surface again  {_fmt(s['t_emerge_s'], 1e3, 'ms')}")
     click.echo(f"  bridge rupture      {_fmt(s['t_rupture_s'], 1e3, 'ms')}  "
-               f"height {_fmt(s['rupture_height_m'], 1e3, 'mm')} ({s['rupture_reason'] or '—'})")
+               f"height {_fmt(s['rupture_height_m'], 1e3, 'mm')} (rule {s['rupture_rule'] or '—'}; "
+               f"bridge attracts up to {_fmt(s['attraction_limit_m'], 1e3, 'mm')})")
     click.echo("energy (µJ; Eq 11): "
                f"E_kin {s['kinetic_impact_j'] * 1e6:.4f} = E_kin,R {s['kinetic_rebound_j'] * 1e6:.4f}"
                f" + E_diss {s['dissipated_total_j'] * 1e6:.4f} + ΔE_mgh "

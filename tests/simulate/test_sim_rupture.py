@@ -48,10 +48,12 @@ def test_entrained_volume_is_the_immersed_cap() -> None:
     assert entrained_volume_m3(p) == pytest.approx(0.155e-9, rel=5e-3)  # anchors 3.3 table
 
 
-def test_given_rule_ruptures_at_the_given_height() -> None:
-    r = simulate_impact(BASE.replace(rupture_height_m=1.4e-3))
-    assert r.rupture_reason == "rule"
+@pytest.mark.parametrize("layer", [50e-6, 200e-6, 1e-3])
+def test_given_rule_ruptures_at_the_given_height(layer: float) -> None:
+    r = simulate_impact(BASE.replace(layer_thickness_m=layer, rupture_height_m=1.4e-3))
+    assert r.rupture_rule == "given"
     assert r.rupture_height_m == 1.4e-3
+    # the event is located on the dense output to ~1e-15 of a step: 1e-9 relative
     assert -r.sol(r.t_rupture_s)[0, 0] == pytest.approx(1.4e-3, rel=1e-9)
 
 
@@ -61,14 +63,26 @@ def test_lower_rupture_height_gives_higher_restitution() -> None:
     assert e[0] > e[1] > e[2]
 
 
-def test_thin_film_bridge_breaks_at_the_toroidal_limit() -> None:
+def test_bridge_past_its_attraction_limit_carries_no_force() -> None:
     r = simulate_impact(BASE.replace(layer_thickness_m=5e-6))
     geo = r.bridge_geometry
     assert geo is not None
     limit = attraction_limit_height(geo)
-    assert r.rupture_reason == "toroidal_limit" and r.rupture_height_m == pytest.approx(limit)
+    assert r.attraction_limit_m == limit < r.rupture_height_m
     # at the limit the boundary-method force has fallen to zero (root found to 1e-12 m)
     assert geo.total_force(limit) == pytest.approx(0.0, abs=1e-9 * geo.total_force(0.0))
+    # beyond it only gravity and the carried liquid act: the granule decelerates at
+    # (m g + ρ_l g V) / m, checked on the dense solution between the limit and rupture
+    t_lim = r.t_events["attraction_lost"]
+    t = np.linspace(t_lim, r.t_rupture_s, 5)
+    v = r.sol(t)[1]
+    p = r.params
+    accel = p.gravity_m_s2 * (1.0 + p.liquid.density_kg_m3 * r.setup.carried_volume_m3
+                              / p.granule.mass_kg)
+    # quartic dense output of a constant-acceleration motion: exact to rounding
+    assert np.diff(v) / np.diff(t) == pytest.approx(np.full(4, accel), rel=1e-8)
+    neck = r.neck_radius_m(t)
+    assert np.all(np.diff(neck) < 0.0) and neck[-1] == pytest.approx(0.0, abs=1e-12)
 
 
 def test_neck_shrinks_as_the_bridge_stretches() -> None:
