@@ -1,8 +1,10 @@
 """The README's main command, `wetimpact run sample_videos --out results`, end to end.
 
-Runs once per session (module fixture) on the bundled synthetic recordings and checks what
-a user gets: every output file, e_n per drop against the camera's ground truth, the
-comparison with the simulator, and the report rendered in a real headless browser.
+Runs the chain once on the bundled synthetic recordings and checks what a user gets: every
+output file, e_n per drop against the camera's ground truth, the comparison with the
+simulator, and (where Debian's chromium is installed, as .ci/run ensures) the report
+rendered in a real headless browser. One test function, so that pytest-xdist does not run
+the chain once per worker.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from cmp_helpers import browser_render_status, chromium_path  # noqa: E402
 TRUTH_SUFFIX = ".truth.json"
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def sample_videos(project_root: Path) -> Path:
     folder = project_root / "sample_videos"
     if not any(folder.rglob(f"*{TRUTH_SUFFIX}")):
@@ -36,10 +38,8 @@ def sample_videos(project_root: Path) -> Path:
     return folder
 
 
-@pytest.fixture(scope="module")
-def results(sample_videos: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+def _run_readme_command(sample_videos: Path, work: Path) -> Path:
     """Run the README command in a scratch folder, exactly as a user types it."""
-    work = tmp_path_factory.mktemp("e2e")
     cwd = Path.cwd()
     shutil.copytree(sample_videos, work / "sample_videos")
     os.chdir(work)
@@ -51,13 +51,23 @@ def results(sample_videos: Path, tmp_path_factory: pytest.TempPathFactory) -> Pa
     return work / "results"
 
 
+def test_readme_main_command_end_to_end(sample_videos: Path, tmp_path: Path) -> None:
+    results = _run_readme_command(sample_videos, tmp_path)
+    _check_every_output_is_written(results)
+    _check_e_n_per_drop_is_near_the_truth(results, sample_videos)
+    _check_compare_simulates_every_measured_condition(results)
+    chromium = chromium_path()
+    if chromium is not None:
+        _check_report_renders_every_figure(results, chromium, tmp_path / "profile")
+
+
 def _truth_of(recording: Path) -> dict:
     """The camera's summary truth beside a recording (``<stem>.truth.json``)."""
     summary = json.loads(recording.with_name(recording.name.split(".")[0] + TRUTH_SUFFIX).read_text())
     return summary.get("summary", summary)
 
 
-def test_every_output_of_the_chain_is_written(results: Path) -> None:
+def _check_every_output_is_written(results: Path) -> None:
     for name in ("drops.csv", "stats.csv", "compare.csv", "compare.json", "run.json",
                  "report.html", "figures/compare_fig11_e_n_vs_layer.png"):
         assert (results / name).is_file(), name
@@ -66,7 +76,7 @@ def test_every_output_of_the_chain_is_written(results: Path) -> None:
     assert all((results / f).is_file() for f in drops["track_file"])
 
 
-def test_e_n_per_drop_is_near_the_truth(results: Path, sample_videos: Path) -> None:
+def _check_e_n_per_drop_is_near_the_truth(results: Path, sample_videos: Path) -> None:
     drops = pd.read_csv(results / "drops.csv")
     assert len(drops) == len(list(sample_videos.rglob(f"*{TRUTH_SUFFIX}")))
     truth = [_truth_of(results.parent / p) for p in drops["path"]]
@@ -79,7 +89,7 @@ def test_e_n_per_drop_is_near_the_truth(results: Path, sample_videos: Path) -> N
     assert error.max() <= 0.015, drops[["video", "e_n"]].assign(e_true=e_true)
 
 
-def test_compare_simulates_every_measured_condition(results: Path) -> None:
+def _check_compare_simulates_every_measured_condition(results: Path) -> None:
     stats = pd.read_csv(results / "stats.csv")
     table = pd.read_csv(results / "compare.csv")
     assert len(table) == len(stats)
@@ -91,16 +101,11 @@ def test_compare_simulates_every_measured_condition(results: Path) -> None:
     assert np.allclose(dry["e_n_sim"], 0.7382, atol=2e-3)
 
 
-@pytest.mark.browser
-def test_report_of_the_chain_renders_every_figure_in_chromium(results: Path,
-                                                              tmp_path: Path) -> None:
-    chromium = chromium_path()
-    if chromium is None:
-        pytest.skip("chromium not installed")
+def _check_report_renders_every_figure(results: Path, chromium: str, profile: Path) -> None:
     page = results / "report.html"
     n_figures = page.read_text(encoding="utf-8").count("<img ")
     # compare (Fig 11, one Fig 12 per liquid, Fig 13), stats and per-drop figures
     assert n_figures >= 3 + len(pd.read_csv(results / "drops.csv"))
-    status = browser_render_status(chromium, page, tmp_path / "profile")
+    status = browser_render_status(chromium, page, profile)
     assert status["errors"] == "0", status
     assert status["images-ok"] == status["images-total"] == str(n_figures), status
