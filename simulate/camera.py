@@ -22,6 +22,7 @@ import dataclasses
 import json
 import math
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -268,7 +269,7 @@ def write_drop(drop: RenderedDrop, stem_path: str | Path, fmt: str = "avi") -> P
 def render_batch(params: ImpactParams, n_drops: int, out_dir: str | Path,
                  scatter: DropScatter = DropScatter(), camera: CameraSettings = CameraSettings(),
                  fmt: str = "avi", seed: int = 0,
-                 progress: Callable[[int], Any] | None = None) -> list[Path]:
+                 progress: Callable[[int], Any] | None = None, jobs: int = 1) -> list[Path]:
     """Render ``n_drops`` drops of one condition with scatter into a folder for ``process``.
 
     Writes ``drop_000.<ext>`` ... with sidecars and truth files (see :func:`write_drop`),
@@ -294,6 +295,8 @@ def render_batch(params: ImpactParams, n_drops: int, out_dir: str | Path,
         re-rendered alone.
     progress : callable, optional
         Called with 1 after each drop is written (e.g. a tqdm ``update``).
+    jobs : int
+        Drops rendered in parallel (local processes); the files do not depend on it.
 
     Returns
     -------
@@ -302,28 +305,42 @@ def render_batch(params: ImpactParams, n_drops: int, out_dir: str | Path,
     """
     if not (isinstance(n_drops, int) and n_drops >= 1):
         raise ValueError(f"n_drops = {n_drops!r}: must be an integer >= 1")
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise ValueError(f"jobs = {jobs!r}: must be an integer >= 1")
     if fmt not in SUFFIXES:
         raise ValueError(f"fmt = {fmt!r}: must be one of {sorted(SUFFIXES)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "experiment.json").write_text(
         json.dumps(_json_ready(sidecar_for(params, camera)), indent=2) + "\n")
-    paths: list[Path] = []
-    rows: list[dict[str, Any]] = []
-    for k in range(n_drops):
-        sequence = np.random.SeedSequence([seed, k])
-        draw_seed, render_seed = (int(s) for s in sequence.generate_state(2))
-        drawn = draw_scatter(params, scatter, np.random.default_rng(draw_seed))
-        drop = render_drop(drawn.params, camera, seed=render_seed, nominal=params,
-                           col_offset_m=drawn.col_offset_m,
-                           horizontal_velocity_m_s=drawn.horizontal_velocity_m_s,
-                           rig_seed=seed)
-        stem = out / f"drop_{k:03d}"
-        paths.append(write_drop(drop, stem, fmt))
-        rows.append({"recording": paths[-1].name, **drop.summary,
-                     "col_offset_m": drawn.col_offset_m,
-                     "horizontal_velocity_m_s": drawn.horizontal_velocity_m_s})
-        if progress is not None:
-            progress(1)
+    tasks = [(params, scatter, camera, fmt, seed, k, out) for k in range(n_drops)]
+    if jobs == 1:
+        rows = []
+        for task in tasks:
+            rows.append(_render_and_write(task))
+            if progress is not None:
+                progress(1)
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(_render_and_write, task) for task in tasks]
+            for future in as_completed(futures):
+                future.result()  # re-raise a worker's error at once
+                if progress is not None:
+                    progress(1)
+            rows = [future.result() for future in futures]
     pd.DataFrame(rows).to_csv(out / "batch.truth.csv", index=False)
-    return paths
+    return [out / row["recording"] for row in rows]
+
+
+def _render_and_write(task: tuple) -> dict[str, Any]:
+    """Render and write drop k of a batch; returns its row of ``batch.truth.csv``."""
+    params, scatter, camera, fmt, seed, k, out = task
+    sequence = np.random.SeedSequence([seed, k])
+    draw_seed, render_seed = (int(s) for s in sequence.generate_state(2))
+    drawn = draw_scatter(params, scatter, np.random.default_rng(draw_seed))
+    drop = render_drop(drawn.params, camera, seed=render_seed, nominal=params,
+                       col_offset_m=drawn.col_offset_m,
+                       horizontal_velocity_m_s=drawn.horizontal_velocity_m_s, rig_seed=seed)
+    path = write_drop(drop, out / f"drop_{k:03d}", fmt)
+    return {"recording": path.name, **drop.summary, "col_offset_m": drawn.col_offset_m,
+            "horizontal_velocity_m_s": drawn.horizontal_velocity_m_s}

@@ -72,6 +72,8 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float
               callback=_non_negative, help="Relative standard deviation of the rupture height.")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of the batch; the same seed renders the same recordings.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Drops rendered in parallel (local processes); the files do not depend on it.")
 @click.option("--progress/--no-progress", default=True, show_default=True,
               help="Show a progress bar.")
 def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
@@ -79,7 +81,7 @@ def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
            alpha_d: float, fmt: str, bit_depth: str, fps: float, mm_per_px: float, rows: int,
            cols: int, exposure_us: float, approach_frames: int, pinch_off: bool, scatter: bool,
            velocity_sd: float, layer_sd_um: float, alpha_d_rel_sd: float, rupture_rel_sd: float,
-           seed: int, progress: bool) -> None:
+           seed: int, jobs: int, progress: bool) -> None:
     """Render synthetic backlit high-speed recordings of one impact condition into DIR.
 
     Each drop is simulated with the paper's force balance (`wetimpact simulate`), with its
@@ -120,7 +122,7 @@ def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
     with tqdm(total=drops, unit="drop", desc="render", disable=not progress) as bar:
         try:
             paths = render_batch(params, drops, out_dir, spread, camera, fmt=fmt, seed=seed,
-                                 progress=bar.update)
+                                 progress=bar.update, jobs=jobs)
         except (ValueError, SimulationError, OSError) as exc:
             raise click.ClickException(str(exc)) from exc
     import pandas as pd

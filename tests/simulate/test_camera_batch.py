@@ -65,9 +65,10 @@ def test_batch_folder_is_ready_for_process(tmp_path: Path) -> None:
     sidecar = json.loads((folder / "drop_001.json").read_text())
     assert sidecar["layer_thickness_mm"] == 0.2
     assert truth.layer_thickness_m[1] != pytest.approx(200e-6, abs=1e-9)
-    # drop k is reproducible on its own
-    again = render_batch(WET, 1, tmp_path / "again", DropScatter(), NARROW, fmt="avi", seed=9)
-    assert again[0].read_bytes() == paths[0].read_bytes()
+    # drop k is reproducible on its own, and parallel workers write the same files
+    again = render_batch(WET, 2, tmp_path / "again", DropScatter(), NARROW, fmt="avi", seed=9,
+                         jobs=2)
+    assert [p.read_bytes() for p in again] == [p.read_bytes() for p in paths]
 
 
 def test_render_command_writes_a_batch_and_rejects_bad_options(tmp_path: Path) -> None:
