@@ -167,7 +167,7 @@ def write_mraw(frames: np.ndarray, path: Path, fps: float, exposure_s: float,
     ----------
     frames : ndarray
         (n, rows, cols) uint8 (written 8-bit) or uint16 (written 12-bit packed when
-        ``bit_depth`` is 12, else 16-bit little-endian).
+        ``bit_depth`` is 12, 16-bit little-endian when it is 16).
     path : Path
         Output ``.mraw`` file.
     fps : float
@@ -175,7 +175,7 @@ def write_mraw(frames: np.ndarray, path: Path, fps: float, exposure_s: float,
     exposure_s : float
         Shutter time (s), written as ``shutterSpeedNsec`` and as 1/s ``shutterSpeed``.
     bit_depth : int
-        Effective bits of the data (8 or 12).
+        Effective bits of the data: 8 for uint8 frames, 12 or 16 for uint16 frames.
 
     Returns
     -------
@@ -183,6 +183,10 @@ def write_mraw(frames: np.ndarray, path: Path, fps: float, exposure_s: float,
         The ``.mraw`` file written (the header is ``path.with_suffix('.cihx')``).
     """
     _check_frames(frames)
+    allowed = (8,) if frames.dtype == np.uint8 else (12, 16)
+    if bit_depth not in allowed:
+        raise ValueError(f"{path}: bit_depth {bit_depth} does not fit {frames.dtype} frames; "
+                         f"use one of {allowed}")
     n, rows, cols = frames.shape
     if frames.dtype == np.uint8:
         storage_bits, payload = 8, frames.tobytes()

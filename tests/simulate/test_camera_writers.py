@@ -110,6 +110,12 @@ def test_write_drop_files_round_trip_through_tracking_io(tmp_path: Path) -> None
         assert recording.mm_per_px == pytest.approx(0.025)
         assert len(recording.frames) == len(drop.frames)
         assert np.array_equal(recording.frames[5], drop.frames[5])
+    for bits, frames in ((16, drop.frames), (8, (drop.frames >> 4).astype(np.uint8))):
+        path = write_mraw(frames, tmp_path / f"d{bits}.mraw", fps=4000.0, exposure_s=50e-6,
+                          bit_depth=bits)
+        recording = open_recording(path, mm_per_px=0.025)
+        assert recording.fps == pytest.approx(4000.0) and recording.fps_source == "header"
+        assert np.array_equal(recording.frames[3], frames[3])
     drop8 = render_drop(params, SMALL, seed=1)
     avi = open_recording(write_drop(drop8, tmp_path / "drop_avi", fmt="avi"))
     assert avi.fps == pytest.approx(4000.0) and avi.fps_source == "sidecar"  # not the 30 fps
