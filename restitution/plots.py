@@ -162,12 +162,19 @@ def _series_label(group: str | None, key: Any) -> str | None:
     return f"{group} = {key:g}" if isinstance(key, (int, float)) else f"{group} = {key}"
 
 
-def _series_plot(stats: pd.DataFrame, x: str, group: str | None, xlabel: str, title: str, path: Path) -> Path:
+def _series_plot(stats: pd.DataFrame, x: str, group: str | None, xlabel: str, title: str, path: Path,
+                 *, start_at_dry: bool = False) -> Path:
     fig = Figure(figsize=(6.0, 4.2), layout="constrained")
     ax = fig.add_subplot()
     groups: Sequence[tuple[Any, pd.DataFrame]] = (
         list(stats.groupby(group, dropna=False)) if group and group in stats.columns else [(None, stats)]
     )
+    if start_at_dry and group:
+        # the paper's Fig 8: every viscosity's curve starts at the dry impact (h_s = 0)
+        dry = stats[stats[x] == 0]
+        wet = [(key, part) for key, part in groups if not (part[x] == 0).all()]
+        if len(dry) and wet:
+            groups = [(key, pd.concat([dry, part])) for key, part in wet]
     for key, part in groups:
         part = part.sort_values(x)
         lo = (part["e_n_mean"] - part["e_n_ci_low"]).clip(lower=0)
@@ -208,7 +215,8 @@ def save_stats_figures(stats: pd.DataFrame, drops: pd.DataFrame, condition_colum
     varies = {c: stats[c].nunique(dropna=True) > 1 for c in condition_columns if c in stats.columns}
     if varies.get("layer_thickness_mm"):
         written.append(_series_plot(stats, "layer_thickness_mm", "viscosity_mPas", "layer thickness h_s (mm)",
-                                    "e_n vs layer thickness per viscosity (cf. Fig 8)", figures_dir / "en_vs_layer_thickness.png"))
+                                    "e_n vs layer thickness per viscosity (cf. Fig 8)", figures_dir / "en_vs_layer_thickness.png",
+                                    start_at_dry=True))
     if varies.get("viscosity_mPas"):
         written.append(_series_plot(stats, "viscosity_mPas", "layer_thickness_mm", "viscosity (mPa s)",
                                     "e_n vs viscosity (cf. Fig 9)", figures_dir / "en_vs_viscosity.png"))

@@ -56,3 +56,25 @@ def test_per_condition_groups_counts_and_sticking() -> None:
     assert thin["rupture_height_mean_mm"] == pytest.approx(1.5)  # stuck drops have no rupture
     assert thin["e_n_ci_low"] <= thin["e_n_mean"] <= thin["e_n_ci_high"]
     assert thick["videos"] == "d4;d5;d6"
+
+
+def test_stats_figures_follow_the_conditions_that_vary(tmp_path) -> None:
+    from restitution.plots import save_stats_figures
+
+    rng = np.random.default_rng(0)
+    rows = []
+    for layer, viscosity, mean in [(0.0, np.nan, 0.74), (0.2, 4.5, 0.62), (0.5, 4.5, 0.53), (0.2, 20.0, 0.31)]:
+        for k in range(5):
+            rows.append({"video": f"{layer}_{viscosity}_{k}", "status": "ok", "e_n": mean + rng.normal(0, 0.01),
+                         "e_n_err": 0.001, "stuck": False, "v_impact_m_s": 2.36, "rupture_height_mm": 1.8,
+                         "layer_thickness_mm": layer, "viscosity_mPas": viscosity})
+    drops = pd.DataFrame(rows)
+    keys = ["layer_thickness_mm", "viscosity_mPas"]
+    stats = per_condition(drops, keys)
+    written = save_stats_figures(stats, drops, keys, tmp_path)
+    assert sorted(p.name for p in written) == ["en_distribution.png", "en_vs_impact_velocity.png",
+                                               "en_vs_layer_thickness.png", "en_vs_viscosity.png"]
+    assert all(p.stat().st_size > 1000 for p in written)
+    only_layers = per_condition(drops[drops["viscosity_mPas"] == 4.5], keys)
+    names = [p.name for p in save_stats_figures(only_layers, drops, keys, tmp_path / "b")]
+    assert "en_vs_viscosity.png" not in names and "en_vs_layer_thickness.png" in names
