@@ -31,7 +31,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from simulate.forces import Real
 
@@ -96,14 +95,6 @@ class BridgeGeometry:
         """F_t + F_cap (N, downward = attraction towards the film)."""
         return self.surface_tension_force() + self.capillary_pressure_force(height_m)
 
-    def pinch_height_m(self) -> float:
-        """Height s at which the toroidal neck radius R2 reaches zero (m); inf if never."""
-        a, th = self.wetted_angle_rad, self.contact_angle_rad
-        slope = (1.0 - math.sin(th + a)) / (math.cos(th + a) + math.cos(self.film_angle_rad))
-        if slope <= 0.0:
-            return math.inf
-        return self.radius_m * self._sin_a / slope - self.radius_m * (1.0 - math.cos(a))
-
 
 def pinned_wetted_angle(layer_thickness_m: float, radius_m: float) -> float:
     """α_w, the widest wetted circle during penetration: cos α_w = 1 - min(h_s, R)/R (rad)."""
@@ -114,21 +105,29 @@ def attraction_limit_height(geometry: BridgeGeometry) -> float:
     """Largest height (m) up to which the toroidal bridge still attracts the granule.
 
     Beyond it the boundary-method force of a thinning neck turns repulsive, which a real
-    pendular bridge never does: the bridge is taken to have broken there. Returns the root
-    of F_t + F_cap = 0 on (0, pinch height), or inf when the force stays attractive
-    (it then holds up to pinch-off, which is returned instead when finite).
+    pendular bridge never does. With u = R1 (linear in s), W = R sin α, S = 1 - sin(Θ + α)
+    and K = F_t / (γ π W^2), F_t + F_cap = 0 reads 1/u - 1/(W - S u) = -K, i.e.
+    K S u^2 + (S + 1 - K W) u - W = 0, whose positive root is taken. Returns 0 if the
+    bridge does not attract even at s = 0 and inf if it attracts at any height.
     """
-    pinch = geometry.pinch_height_m()
-    upper = pinch if math.isfinite(pinch) else 100.0 * geometry.radius_m
-    if upper <= 0.0:
-        return 0.0
-    # just below the pinch the force is dominated by -γ/R2 -> -inf (repulsive)
-    top = upper * (1.0 - 1e-9)
+    a, th, r = geometry.wetted_angle_rad, geometry.contact_angle_rad, geometry.radius_m
+    gamma = geometry.surface_tension_n_m
+    if gamma <= 0.0:
+        return math.inf
     if geometry.total_force(0.0) <= 0.0:
         return 0.0
-    if geometry.total_force(top) > 0.0:
-        return pinch
-    return float(brentq(geometry.total_force, 0.0, top, xtol=1e-12, rtol=1e-12))
+    wetted = r * math.sin(a)
+    shrink = 1.0 - math.sin(th + a)
+    k = geometry.surface_tension_force() / (gamma * math.pi * wetted * wetted)
+    qa, qb, qc = k * shrink, shrink + 1.0 - k * wetted, -wetted
+    if qa > 0.0:
+        u = (-qb + math.sqrt(qb * qb - 4.0 * qa * qc)) / (2.0 * qa)
+    elif qb > 0.0:
+        u = -qc / qb
+    else:
+        return math.inf
+    denominator = math.cos(th + a) + math.cos(geometry.film_angle_rad)
+    return max(u * denominator - r * (1.0 - math.cos(a)), 0.0)
 
 
 def bridge_force_at_contact_limit(radius_m: float, surface_tension_n_m: float,

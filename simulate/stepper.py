@@ -16,7 +16,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 # Dormand-Prince 5(4) tableau (as scipy.integrate.RK45)
 C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -284,15 +283,36 @@ def _crossed(g0: float, g1: float, direction: int) -> bool:
 
 def _locate(ev: Event, y: float, v: float, h: float, ky: tuple[float, ...],
             kv: tuple[float, ...]) -> float:
-    """σ in [0, 1] of the event's zero on the step's dense output (Brent's method)."""
+    """σ in [0, 1] of the event's zero on the step's dense output.
+
+    Illinois (modified regula falsi) on the bracket [0, 1]: superlinear, never leaves the
+    bracket, and without the per-call overhead of scipy's brentq (events are located
+    several times per impact). Stops when the bracket or the step in σ is below 1e-14.
+    """
     qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
+    func = ev.func
 
-    def g_of_sigma(s: float) -> float:
-        return ev.func(_dense(y, h, qy, s), _dense(v, h, qv, s))
+    def g(s: float) -> float:
+        return func(_dense(y, h, qy, s), _dense(v, h, qv, s))
 
-    if g_of_sigma(0.0) * g_of_sigma(1.0) > 0.0:
+    a, b = 0.0, 1.0
+    ga, gb = g(a), g(b)
+    if gb == 0.0 or ga * gb > 0.0:
         return 1.0
-    return brentq(g_of_sigma, 0.0, 1.0, xtol=1e-15, rtol=1e-15)
+    for _ in range(60):
+        c = b - gb * (b - a) / (gb - ga)
+        gc = g(c)
+        if gc == 0.0:
+            return c
+        if gc * gb < 0.0:
+            a, ga = b, gb  # the root lies between the two latest iterates
+        else:
+            ga *= 0.5  # Illinois: pull the retained end point
+        step = abs(c - b)
+        b, gb = c, gc
+        if abs(b - a) < 1e-14 or step < 1e-15:
+            break
+    return b
 
 
 def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float, h: float,
