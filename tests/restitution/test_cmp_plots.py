@@ -1,0 +1,40 @@
+"""compare_plots: the numbers behind the figures (sign conventions, sticking point)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from restitution.compare_plots import bridge_forces, plot_bridge_forces
+from simulate.integrate import simulate_impact
+from simulate.params import ImpactParams
+
+
+def test_bridge_forces_dynamic_minus_static_is_the_carried_liquid_weight(tmp_path: Path) -> None:
+    """Fig 13 above the film: the simulator's bridge interval has only the bridge force (Eq 2-3)
+    and the weight of the carried liquid, so m dv/dt - m g minus the static bridge force must
+    be that weight: constant, downward and below the weight of a granule-sized drop."""
+    params = ImpactParams.paper_default().replace(layer_thickness_m=400e-6)
+    result = simulate_impact(params)
+    forces = bridge_forces(result)
+    above = forces[(forces["height_mm"] > 0.05) & (forces["t_s"] < result.t_rupture_s * 0.999)]
+    assert len(above) > 100
+    assert (above["static_n"] > 0).all()  # the bridge pulls the granule towards the film
+    carried = above["dynamic_n"] - above["static_n"]
+    granule_volume = math.pi * params.granule.diameter_m**3 / 6
+    upper = params.liquid.density_kg_m3 * params.gravity_m_s2 * granule_volume
+    assert 0 < carried.mean() < upper, carried.describe()
+    # one constant weight all the way up; 1 % allows for np.gradient of the dense v(t) on
+    # 400 samples (second order; measured spread ~0.05 %)
+    assert carried.std() < 0.01 * carried.mean(), carried.describe()
+    inside = forces[forces["height_mm"] < 0]
+    assert inside["static_n"].isna().all() and len(inside) > 0
+    assert plot_bridge_forces(result, tmp_path / "f13.png").stat().st_size > 10_000
+
+
+def test_no_bridge_means_an_empty_table() -> None:
+    dry = simulate_impact(ImpactParams.paper_default().replace(layer_thickness_m=0.0))
+    assert bridge_forces(dry).empty
+    assert np.isnan(dry.t_rupture_s)
