@@ -88,14 +88,22 @@ class DropTimeline:
         return x, v
 
     def neck_radius_m(self, t_s: np.ndarray) -> np.ndarray:
-        """Neck radius of the liquid bridge (m) at simulator times t_s; NaN where no bridge."""
+        """Neck radius of the liquid bridge (m) at simulator times t_s; NaN where no bridge.
+
+        A granule that sticks while hanging in its bridge (the simulator stops at the apex)
+        keeps the bridge it had at the end of the simulated span.
+        """
+        m = self.motion
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         radius = np.full_like(t, np.nan)
-        inside = (t >= 0) & (t <= self.motion.t_end_s)
-        if math.isfinite(self.motion.t_rupture_s):
-            inside &= t < self.motion.t_rupture_s
+        inside = (t >= 0) & (t <= m.t_end_s)
+        if math.isfinite(m.t_rupture_s):
+            inside &= t < m.t_rupture_s
         if inside.any():
-            radius[inside] = np.asarray(self.motion.neck_radius_m(t[inside]), dtype=float)
+            radius[inside] = np.asarray(m.neck_radius_m(t[inside]), dtype=float)
+        after = t > m.t_end_s
+        if m.stuck and after.any() and not math.isfinite(m.t_rupture_s):
+            radius[after] = float(np.asarray(m.neck_radius_m(np.array([m.t_end_s])))[0])
         return radius
 
     def phase(self, t_s: np.ndarray) -> np.ndarray:

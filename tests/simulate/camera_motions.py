@@ -16,7 +16,11 @@ import numpy as np
 
 @dataclass
 class KinkedMotion:
-    """x(t) = v t to the wall, then h - e v dt + a dt^2 / 2 up to rupture at x = -h_br."""
+    """x(t) = v t to the wall, then h - e v dt + a dt^2 / 2 up to rupture at x = -h_br.
+
+    With ``ruptures=False`` the bridge holds: the granule sticks at the apex of its rebound
+    (as the simulator reports "stuck, apex in bridge").
+    """
 
     v: float = 2.36
     h: float = 200e-6
@@ -25,6 +29,7 @@ class KinkedMotion:
     h_br: float = 2e-3
     radius: float = 0.875e-3
     stuck: bool = False
+    ruptures: bool = True
     t_wall_contact_s: float = field(init=False)
     t_wall_release_s: float = field(init=False)
     t_emerge_s: float = field(init=False)
@@ -43,6 +48,12 @@ class KinkedMotion:
             self.t_emerge_s = self.t_rupture_s = self.rupture_height_m = math.nan
             self.t_end_s = 0.0
             self.v_rebound_m_s = -self.e * self.v
+        elif not self.ruptures:
+            self.stuck = True
+            self.t_emerge_s = self._time_at(0.0)
+            self.t_rupture_s = self.rupture_height_m = math.nan
+            self.t_end_s = self.t_wall_contact_s + self.e * self.v / self.decel  # apex
+            self.v_rebound_m_s = 0.0
         else:
             self.t_emerge_s = self._time_at(0.0)
             self.t_rupture_s = self._time_at(-self.h_br)

@@ -98,3 +98,22 @@ def test_pinch_off_thins_the_drawn_neck_to_zero_at_rupture() -> None:
     # the last bridge frame is < 1 frame (250 us) before rupture: at most 0.7 (γ/ρ)^(1/3)
     # (250 us)^(2/3) = 98 um = 3.9 px of radius
     assert bridge.neck_px.iloc[-1] <= 2 * 3.95
+
+
+def test_a_granule_stuck_in_its_bridge_keeps_hanging_in_it() -> None:
+    motion = KinkedMotion(ruptures=False, decel=600.0)  # apex 1.67 mm up, below h_br = 2 mm
+    spec = DropSpec(radius_m=0.875e-3, layer_thickness_m=200e-6, v_impact_m_s=motion.v,
+                    gravity_m_s2=G)
+    drop = render_motion(motion, spec, CameraSettings(noise=False, max_frames=80), seed=1)
+    truth = drop.truth
+    resting = truth[truth.phase == "rest"]
+    assert len(drop.frames) == 80 and len(resting) > 20
+    assert resting.bridge.all() and resting.neck_px.nunique() == 1
+    neck_end = 2 * motion.neck_radius_m(np.array([motion.t_end_s]))[0] / 25e-6
+    assert resting.neck_px.iloc[0] == pytest.approx(neck_end, rel=1e-12)
+    assert resting.row_px.nunique() == 1
+    # the bridge is drawn: the column below the hanging granule is dark in the last frame
+    last = drop.frames[-1].astype(float)
+    neck_row = int(round(resting.neck_row_px.iloc[-1]))
+    col = int(round(resting.col_px.iloc[-1]))
+    assert last[neck_row, col] < 0.5 * last[neck_row, 10]
