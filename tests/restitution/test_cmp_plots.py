@@ -38,3 +38,23 @@ def test_no_bridge_means_an_empty_table() -> None:
     dry = simulate_impact(ImpactParams.paper_default().replace(layer_thickness_m=0.0))
     assert bridge_forces(dry).empty
     assert np.isnan(dry.t_rupture_s)
+
+
+def test_energy_parts_of_the_sweep_close_the_balance_of_eq_11() -> None:
+    """Fig 12's numbers: E_kin - sum of the energy every force took = E_kin,R, per thickness."""
+    import pandas as pd
+
+    from restitution.compare import CompareSettings, layer_sweeps
+
+    table = pd.DataFrame({"layer_thickness_mm": [0.2, 0.5], "viscosity_mPas": [4.5, 4.5],
+                          "v_impact_m_s": [2.36, 2.36], "rupture_height_mm": [1.9, 2.1]})
+    base = ImpactParams.paper_default()
+    sweep = layer_sweeps(table, CompareSettings(base), n_points=4)
+    assert len(sweep) == 4 and sweep["curve"].eq(0).all()
+    parts = sweep.filter(regex=r"^energy_.*_j$").fillna(0.0).sum(axis=1)
+    rebound = 0.5 * base.granule.mass_kg * (sweep["e_n_sim"] * 2.36) ** 2
+    # the simulator's ledger closes to 1e-6 of E_kin (issue 2); 1e-5 leaves room for the sum
+    assert np.allclose(sweep["e_kin_j"] - parts, rebound, atol=1e-5 * sweep["e_kin_j"].max())
+    # the curve reaches past the sticking point, and sticks there
+    h_st = sweep["sticking_thickness_mm"].iloc[0]
+    assert sweep["layer_thickness_mm"].max() >= h_st and sweep["stuck_sim"].iloc[-1]
