@@ -119,7 +119,7 @@ class DropTimeline:
         else:
             labels[:] = "penetration"
         if math.isfinite(m.t_emerge_s):
-            labels[t >= m.t_emerge_s] = "bridge" if math.isfinite(m.t_rupture_s) else "emergence"
+            labels[t >= m.t_emerge_s] = "bridge"  # lowest point above the film: bridge stretching
         labels[t > m.t_end_s] = "rest" if m.stuck else "flight"
         labels[t < 0] = "approach"
         return labels
