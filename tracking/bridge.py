@@ -34,10 +34,11 @@ CONNECTED_SIGMAS = 5.0
 # A gap shorter than this (rows) lies wholly in the menisci at the bridge's top and foot: the
 # bridge is seen but its neck width is not measured.
 MIN_GAP_ROWS = 10
-# A neck is a filament thinner than EDGE_WIDTH_MIN_PX only if the frame before showed a neck at
-# most this wide: a wide neck does not become a sub-pixel filament within one frame; what is
-# left after a wide neck snaps (remnant tips, a satellite droplet) is not a bridge.
+# A neck wider than FILAMENT_FROM_PX does not shrink below SNAP_FRACTION of its width within
+# one frame (the simulator's fastest thinning is ~50 % per frame at the end): what such a jump
+# leaves (remnant tips, a satellite droplet, a sub-pixel "filament") is a snapped bridge.
 FILAMENT_FROM_PX = 4.0 * 3.0
+SNAP_FRACTION = 0.35
 # A neck section at least EDGE_WIDTH_MIN_PX wide whose darkest deficit is below this fraction
 # of the bridge's opaque deficit was there for only part of the exposure: it broke meanwhile.
 FADED_FRACTION = 0.5
@@ -93,6 +94,7 @@ def measure_neck(
     half_window_px: float,
     noise: float,
     opaque_deficit: float,
+    granule: tuple[float, float] | None = None,
 ) -> NeckMeasurement | None:
     """Neck width, neck row and connectedness of the bridge in one frame.
 
@@ -114,6 +116,11 @@ def measure_neck(
     opaque_deficit : float
         Deficit (1 - normalised level) of the bridge's dark part, used to turn a thin neck's
         deficit area into a width.
+    granule : (row, radius), optional
+        Centre row and radius of the granule, px. A wide bridge wraps the granule's lower cap
+        and its neck can lie beside the cap, above the gap: rows from half a radius below the
+        centre down to the gap then count for the neck where the dark span is wider than the
+        granule's chord by more than 2 px.
 
     Returns
     -------
@@ -147,6 +154,10 @@ def measure_neck(
     if r1 - r0 + 1 < MIN_GAP_ROWS:
         # Connected, but every row is still in the menisci at the top and the foot.
         return NeckMeasurement(math.nan, math.nan, float(row), True, min_area, dark, top_w)
+    first_row = r0
+    if granule is not None:
+        cap_widths, first_row = _cap_widths(norm, origin, granule, r0, c0, c1, noise)
+        widths = np.concatenate([cap_widths, widths])
     valid = np.isfinite(widths)
     if valid.any():
         i_edge = int(np.nanargmin(np.where(valid, widths, np.nan)))
@@ -155,10 +166,26 @@ def measure_neck(
             # plus the systematic part.
             err = math.hypot(math.sqrt(2.0) * noise / 0.4, _EDGE_WIDTH_SYSTEMATIC_PX)
             return NeckMeasurement(float(widths[i_edge]), err,
-                                   float(origin[0] + r0 + i_edge), True, min_area, dark, top_w)
+                                   float(origin[0] + first_row + i_edge), True, min_area, dark, top_w)
     width = min_area / max(opaque_deficit, 0.05)
     err = sigma_area / math.sqrt(3.0) / max(opaque_deficit, 0.05)
     return NeckMeasurement(float(width), float(err), float(row), True, min_area, dark, top_w)
+
+
+def _cap_widths(
+    norm: np.ndarray, origin: tuple[float, float], granule: tuple[float, float], r0: int, c0: int, c1: int,
+    noise: float,
+) -> tuple[np.ndarray, int]:
+    """Bridge widths beside the granule's lower cap (NaN where the granule's chord dominates)
+    for the ROI rows from half a radius below the centre to ``r0``; and the first such row."""
+    row_c, radius = granule
+    first = max(int(math.ceil(row_c + 0.5 * radius - origin[0])), 0)
+    if first >= r0:
+        return np.empty(0), r0
+    widths = _row_widths_and_areas(1.0 - norm[first:r0, c0:c1].astype(np.float64), noise)[0]
+    height = (np.arange(first, r0) + origin[0]) - row_c
+    chord = 2.0 * np.sqrt(np.clip(radius * radius - height * height, 0.0, None))
+    return np.where(widths > chord + 2.0, widths, np.nan), first
 
 
 def _row_widths_and_areas(
@@ -205,11 +232,12 @@ def continues_bridge(previous_neck_px: float, neck: NeckMeasurement) -> bool:
     Returns
     -------
     bool
-        False for a sub-pixel "filament" right after a neck wider than ``FILAMENT_FROM_PX``:
-        the bridge snapped in between.
+        False when the neck is below ``SNAP_FRACTION`` of a previous neck wider than
+        ``FILAMENT_FROM_PX``: the bridge snapped in between.
     """
-    thin = math.isfinite(neck.neck_px) and neck.neck_px < EDGE_WIDTH_MIN_PX
-    return not (neck.connected and thin and math.isfinite(previous_neck_px) and previous_neck_px > FILAMENT_FROM_PX)
+    if not (neck.connected and math.isfinite(neck.neck_px) and math.isfinite(previous_neck_px)):
+        return True
+    return not (previous_neck_px > FILAMENT_FROM_PX and neck.neck_px < SNAP_FRACTION * previous_neck_px)
 
 
 @dataclass(frozen=True)
@@ -264,10 +292,14 @@ def find_rupture(
     centred on its time stamp and at most one frame interval long: the estimate is its time,
     with the standard deviation of a uniform distribution over one interval.
     Otherwise the bridge ruptured between the last connected frame (time t0) and the first
-    broken one (t1). A straight line through the last three neck widths measured from two edges (at least
-    ``EDGE_WIDTH_MIN_PX``; thinner ones read too wide under blur) is extrapolated to zero width;
-    if that instant falls inside (t0, t1) it is the estimate, with the line's scatter but at
-    least a fifth of a frame (the neck need not thin linearly to the end). Otherwise
+    broken one (t1). A straight line through the last three neck widths measured from two edges
+    (at least ``EDGE_WIDTH_MIN_PX``; thinner ones read too wide under blur) is extrapolated to
+    zero width; if that instant falls inside (t0, t1) it is the estimate, with the line's
+    scatter but at least a fifth of a frame (the neck need not thin linearly to the end). When
+    exactly one thin (area-measured) frame came last, it may be the exposure during which the
+    neck vanished: then the zero may also lie between the last edge-measured frame and the
+    end of that frame's exposure (at most half an interval after its time stamp). A filament
+    that lingers for two frames or more is never cut short this way. Otherwise
     (the neck snapped at a finite width) the midpoint is used, with the standard deviation of a
     uniform distribution over the interval, (t1 - t0) / sqrt(12).
     """
@@ -284,11 +316,13 @@ def find_rupture(
             return RuptureEstimate(int(frames[i]), t1, err_mid)
         tt, ww = np.asarray(times_s[:i], float), np.asarray(neck_px[:i], float)
         edge = np.nonzero(np.isfinite(ww) & (ww >= EDGE_WIDTH_MIN_PX))[0][-3:]
+        thin_run = i - 1 - edge[-1] if edge.size else 0
+        lo, hi = (float(tt[edge[-1]]), t0 + 0.5 * (t1 - t0)) if thin_run == 1 else (t0, t1)
         if edge.size == 3 and edge[0] >= i - 5 and np.ptp(ww[edge]) > 0:
             slope, icpt = np.polyfit(tt[edge], ww[edge], 1)
             if slope < 0:
                 t_zero = -icpt / slope
-                if t0 < t_zero < t1:
+                if lo < t_zero < hi:
                     resid = ww[edge] - (slope * tt[edge] + icpt)
                     err = max(float(np.sqrt(np.sum(resid**2))) / abs(slope), 0.2 * (t1 - t0))
                     return RuptureEstimate(int(frames[i]), float(t_zero), min(err, err_mid))

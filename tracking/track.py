@@ -303,7 +303,7 @@ class _Loop:
         bottom = surface - 2.0
         # The neck may be nearly as wide as the granule and the foot wider: search +-1.5 R.
         m = measure_neck(norm, (float(r0), float(c0)), top, bottom, fit.col_px, 1.5 * fit.radius_px,
-                         self.noise_norm, self.dark_deficit)
+                         self.noise_norm, self.dark_deficit, granule=(fit.row_px, fit.radius_px))
         if m is not None and math.isfinite(m.dark_deficit):
             self.dark_deficit = m.dark_deficit
         if m is not None and math.isfinite(m.top_width_px):
