@@ -263,7 +263,7 @@ class _Loop:
 
     def exclusion_rad(self, radius_px: float) -> float:
         """Half angle around straight down whose edge points are not used: the bridge
-        attachment (measured width of the bridge's top, 3 px meniscus margin), at least
+        attachment (measured width of the bridge's top) plus ``MENISCUS_RAD``, at least
         ``bridge_exclusion_rad``, from the impact on a wet wall until the bridge's remnants have
         retracted (2 frames after the rupture was confirmed); otherwise none."""
         done = self.rupture_seen_frame is not None and self.frame_index - self.rupture_seen_frame >= 2
@@ -275,9 +275,9 @@ class _Loop:
         return max(self.settings.bridge_exclusion_rad, math.asin(sine) + MENISCUS_RAD)
 
     def plausible(self, fit: CircleFit) -> bool:
-        """A fit is the granule if its radius matches the recent ones (6 %, at least 2 px) and
-        it lies where the rays were cast from (a fit far off the prediction locked on something
-        else: the film, a remnant, a bounce the prediction did not foresee)."""
+        """A fit is the granule if its radius matches the median of the last ten (within 6 %,
+        at least 2 px); otherwise it locked on something else (the film, a remnant, the wall
+        after a bounce the prediction did not foresee) and the frame is searched afresh."""
         if not self.history:
             return True
         recent = sorted(h[3] for h in self.history[-10:])

@@ -91,3 +91,19 @@ def test_no_granule_is_a_track_failure():
     empty = np.repeat(drop.frames[-1:], 8, axis=0)  # the last frame: granule gone
     with pytest.raises(TrackFailure, match="no granule found"):
         track_recording(Recording.from_array(empty, fps=4000.0))
+
+
+def test_overlay_draws_the_fit():
+    from trk_scenes import tracked
+
+    from tracking.diagnostics import overlay
+
+    drop, track, meta = tracked("wet", 0)
+    row = track[track["bridge"]].iloc[2]
+    img = overlay(drop.frames[int(row["frame"])], row, meta)
+    assert img.shape == (*drop.frames.shape[1:], 3) and img.dtype == np.uint8
+    # The fitted outline is green at its top point, the neck red at its row.
+    top = (round(row["row_px"] - row["radius_px"]), round(row["col_px"]))
+    assert img[top][1] > 200 and img[top][2] < 100
+    neck = img[round(row["neck_row_px"]), round(row["col_px"] - 0.25 * row["neck_px"])]
+    assert neck[2] > 200 and neck[1] < 100

@@ -21,7 +21,7 @@ import numpy as np
 from simulate.camera_compose import DropSpec, RenderedDrop, render_motion
 from simulate.camera_settings import CameraSettings
 from tracking.io import Recording
-from tracking.track import TrackMeta, TrackSettings, track_recording
+from tracking.track import TrackSettings, track_recording
 
 GRAVITY_M_S2 = 9.80665
 RADIUS_M = 0.875e-3  # the paper's granule, d = 1.75 mm
@@ -145,4 +145,4 @@ def centre_error(track) -> np.ndarray:
     return np.hypot(track["row_px"] - track["true_row_px"], track["col_px"] - track["true_col_px"]).to_numpy()
 
 
-__all__ = ["CAMERA", "KINDS", "KinematicImpact", "TrackMeta", "centre_error", "recording", "rendered", "tracked"]
+__all__ = ["CAMERA", "KINDS", "KinematicImpact", "centre_error", "recording", "rendered", "tracked"]
