@@ -1,7 +1,7 @@
 """The baseline of the simulator benchmarks: one straightforward solve_ivp over the impact.
 
 What a careful first attempt looks like: one right-hand side that picks the forces from the
-state (above the film: bridge; in the film: drag, buoyancy, surface tension, lubrication
+state (above the film: bridge, without force past its attraction limit; in the film: drag, buoyancy, surface tension, lubrication
 above the cut-off; past the wall: Hertz + Tsuji, clipped at zero force so that it never
 pulls), scipy's default RK45, absolute tolerances from the natural scales (R, v), and
 terminal events for bridge rupture, the return to x = 0 of a dry impact, and rest. It uses
@@ -40,31 +40,32 @@ def simulate_baseline(params: ImpactParams, rtol: float) -> BaselineResult:
     v0 = p.impact_velocity_m_s
     weight = m * g
     bridge = s.bridge
-    bridge_const = 0.0
-    if bridge is not None:
-        bridge_const = bridge.surface_tension_force() + F.liquid_gravity(
-            s.carried_volume_m3, liq.density_kg_m3, g)
+    bridge_tension = bridge.surface_tension_force() if bridge is not None else 0.0
+    bridge_liquid = F.liquid_gravity(s.carried_volume_m3, liq.density_kg_m3, g)
 
     def rhs(_t: float, state: np.ndarray) -> list[float]:
         x, v = float(state[0]), float(state[1])
         total = weight
         if x < 0.0:
             if bridge is not None:
-                total += bridge_const + float(bridge.capillary_pressure_force(-x))
+                total += bridge_liquid
+                if -x < s.attraction_limit_m:  # past it the stretched bridge has no force
+                    total += bridge_tension + float(bridge.capillary_pressure_force(-x))
             return [v, total / m]
+        overlap = x - h_s
+        contact = 0.0
+        if overlap > 0.0:  # Hertz + Tsuji, clipped: the contact never pulls
+            contact = min(0.0, float(F.contact_elastic(overlap, k))
+                          + float(F.contact_damping(overlap, v, c)))
         if h_s > 0.0:
             theta = liq.advancing_angle_rad if v > 0.0 else liq.receding_angle_rad
-            depth = min(x, h_s)
-            total += float(F.buoyancy(depth, r, liq.density_kg_m3, g))
-            total += float(F.surface_tension(depth, r, liq.surface_tension_n_m, theta))
-            total += float(F.drag(depth, v, r, liq.density_kg_m3, liq.viscosity_pa_s))
-            gap = h_s - x
-            if gap > h_r:
-                total += float(F.lubrication(gap, v, r, liq.viscosity_pa_s))
-        overlap = x - h_s
-        if overlap > 0.0:
-            total += min(0.0, float(F.contact_elastic(overlap, k))
-                         + float(F.contact_damping(overlap, v, c)))
+            total += float(F.buoyancy(x, r, liq.density_kg_m3, g))
+            total += float(F.drag(x, v, r, liq.density_kg_m3, liq.viscosity_pa_s))
+            if contact == 0.0:  # as in the simulator: no surface-tension term in contact
+                total += float(F.surface_tension(x, r, liq.surface_tension_n_m, theta))
+            if -overlap > h_r:
+                total += float(F.lubrication(-overlap, v, r, liq.viscosity_pa_s))
+        total += contact
         return [v, total / m]
 
     def rupture(_t: float, state: np.ndarray) -> float:
