@@ -9,7 +9,8 @@ agree best with the measurement, weighted by the measurement's uncertainty.
 
 Residual of condition i: ``(e_sim_i - e_mean_i) / sigma_i`` with ``sigma_i`` the standard error
 of the measured mean, taken from the 95 % confidence interval of stats.csv as
-``(ci_high - ci_low) / (2 * 1.96)`` and floored at :data:`MIN_SIGMA_E_N`. When the rupture
+``(ci_high - ci_low) / (2 * 1.96)`` and floored at :data:`MIN_SIGMA_E_N` (also the value
+used when the CI is unknown, e.g. a condition of one drop). When the rupture
 rule is not a given height, a second residual per condition compares the rupture heights
 (measured standard error of the mean, floored at :data:`MIN_SIGMA_RUPTURE_MM`).
 
@@ -222,7 +223,7 @@ def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], 
             raise ValueError(f"start value of {p.name} ({start_si[p.name] / p.to_si:g} {p.unit}) "
                              f"is outside the fit bounds [{p.lower / p.to_si:g}, "
                              f"{p.upper / p.to_si:g}] {p.unit}")
-    sigma_e = np.maximum((measured["e_n_ci_high"] - measured["e_n_ci_low"]).to_numpy(float)
+    sigma_e = np.fmax((measured["e_n_ci_high"] - measured["e_n_ci_low"]).to_numpy(float)
                          / (2 * Z_95), MIN_SIGMA_E_N)
     e_meas = measured["e_n_mean"].to_numpy(float)
     h_meas = measured.get("rupture_height_mm", pd.Series(np.nan, index=measured.index)).to_numpy(float)

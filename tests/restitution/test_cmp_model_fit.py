@@ -149,3 +149,13 @@ def test_a_fit_stopped_by_a_bound_says_so() -> None:
                     simulator=lubrication_model)
     assert fit.values["cutoff_gap"] == pytest.approx(FITTABLE["cutoff_gap"].upper, rel=1e-5)
     assert "at a bound of its range" in fit.message
+
+
+def test_a_condition_without_a_confidence_interval_still_fits() -> None:
+    """A one-drop condition has no CI (NaN): it gets the floor sigma, not a NaN residual."""
+    base = ImpactParams.paper_default()
+    measured = _measured(base.replace(lubrication_cutoff_m=TRUE_CUTOFF_M))
+    measured.loc[0, ["e_n_ci_low", "e_n_ci_high"]] = np.nan
+    fit = fit_model(measured, base, ["cutoff_gap"], condition_columns=COLUMNS,
+                    simulator=lubrication_model)
+    assert fit.success and fit.values["cutoff_gap"] == pytest.approx(TRUE_CUTOFF_M, rel=1e-3)
