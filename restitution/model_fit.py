@@ -224,7 +224,7 @@ def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], 
                              f"is outside the fit bounds [{p.lower / p.to_si:g}, "
                              f"{p.upper / p.to_si:g}] {p.unit}")
     sigma_e = np.fmax((measured["e_n_ci_high"] - measured["e_n_ci_low"]).to_numpy(float)
-                         / (2 * Z_95), MIN_SIGMA_E_N)
+                      / (2 * Z_95), MIN_SIGMA_E_N)
     e_meas = measured["e_n_mean"].to_numpy(float)
     h_meas = measured.get("rupture_height_mm", pd.Series(np.nan, index=measured.index)).to_numpy(float)
     h_sem = measured.get("rupture_height_mm_sem", pd.Series(np.nan, index=measured.index)).to_numpy(float)
