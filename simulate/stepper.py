@@ -89,7 +89,6 @@ class SegmentRun:
     nfev: int = 0
     nsteps: int = 0
     nrejected: int = 0
-    h_last: float = 0.0
 
     @property
     def qy(self) -> np.ndarray:
@@ -113,8 +112,7 @@ def _dense(y0: float, h: float, q: tuple[float, float, float, float], sigma: flo
 
 def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
                       events: Sequence[Event], t_stop: float, rtol: float, atol_y: float,
-                      atol_v: float, first_step: float, max_steps: int,
-                      max_step: float = math.inf) -> SegmentRun:
+                      atol_v: float, first_step: float, max_steps: int) -> SegmentRun:
     """Integrate y' = v, v' = acc(y, v) from t0 until the first event, t_stop or max_steps.
 
     Parameters
@@ -135,8 +133,6 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
         Initial step size (s).
     max_steps : int
         Bound on accepted + rejected steps.
-    max_step : float
-        Largest allowed step (s).
 
     Returns
     -------
@@ -147,7 +143,7 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
     a1 = acc(y, v)
     run.nfev = 1
     g_old = [ev.func(y, v) for ev in events]
-    h = min(first_step, max_step, t_stop - t0)
+    h = min(first_step, t_stop - t0)
     rejected_last = False
     h_prev, err_prev = 0.0, 1e-4
     while True:
@@ -160,7 +156,7 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
         if h < 1e-14 * max(abs(t), 1e-12):
             run.status = "failed"
             break
-        h = min(h, t_stop - t, max_step)
+        h = min(h, t_stop - t)
         y_new, v_new, a7, err_y, err_v, ky, kv = _dp_step(acc, y, v, a1, h)
         run.nfev += 6
         sc_y = atol_y + rtol * max(abs(y), abs(y_new))
@@ -206,7 +202,6 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
             run.t_end, run.y_end, run.v_end = t + sigma_end * h, y_new, v_new
             run.event = ev.name
             run.status = "event"
-            run.h_last = h
             return run
         _store(run, t, h, y, v, ky, kv)
         # step control: the standard factor, and Gustafsson's predictive one (as in Hairer's
@@ -223,7 +218,7 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
         rejected_last = False
         t, y, v, a1 = t_new, y_new, v_new, a7
         h *= factor
-    run.t_end, run.y_end, run.v_end, run.h_last = t, y, v, h
+    run.t_end, run.y_end, run.v_end = t, y, v
     return run
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import itertools
 import math
 import multiprocessing
-import os
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
@@ -211,8 +210,3 @@ def sticking_curve(base: ImpactParams, grid: Mapping[str, Sequence[Any]], *,
     table = pd.DataFrame({n: [c[i] for c in combos] for i, n in enumerate(names)})
     table["sticking_thickness_m"] = values
     return table
-
-
-def default_processes() -> int:
-    """min(2, CPU count): the machine's two cores."""
-    return max(1, min(2, os.cpu_count() or 1))
