@@ -40,8 +40,7 @@ ROW_KEYS = ("e_n", "stuck", "v_impact_m_s", "v_rebound_m_s", "t_wall_contact_s",
 
 def result_row(result: SimulationResult) -> dict[str, Any]:
     """One table row: summary values plus ``dissipated_<force>_j`` summed over the intervals."""
-    summary = result.summary()
-    row = {k: summary[k] for k in ROW_KEYS}
+    row = {k: getattr(result, k) for k in ROW_KEYS}
     for force, value in result.dissipated_by_force().items():
         row[f"dissipated_{force}_j"] = value
     return row

@@ -139,3 +139,15 @@ def test_t13_lubrication_only_velocity_loss() -> None:
     v_cut = r.sol(r.t_events["cutoff"])[1, 0]
     # analytic: dv/dgap = 6πηR²/(m gap) -> exact log law; 1e-6 relative as the issue asks
     assert v_cut == pytest.approx(expected, rel=1e-6)
+
+
+@pytest.mark.parametrize(("alpha", "force_zero", "zero_overlap"), [
+    (0.10, 0.87229, 0.86880), (0.30, 0.67780, 0.65355), (0.50, 0.53942, 0.48640)])
+def test_tsuji_table_of_the_anchors(alpha: float, force_zero: float, zero_overlap: float) -> None:
+    # simulator_anchors.md section 2 table (5 digits): 1e-5; the full simulator (dry, no
+    # gravity) and the scaled calibration ODE of simulate.tsuji must both give it
+    assert dry_restitution(alpha, "force_zero") == pytest.approx(force_zero, abs=1e-5)
+    assert dry_restitution(alpha, "zero_overlap") == pytest.approx(zero_overlap, abs=1e-5)
+    for rule, expected in (("force_zero", force_zero), ("zero_overlap", zero_overlap)):
+        p = DRY.replace(damping_alpha=alpha, end_rule=rule, gravity_m_s2=0.0)
+        assert simulate_impact(p).e_n == pytest.approx(expected, abs=1e-5)
