@@ -292,9 +292,12 @@ def render_motion(motion: ImpactMotion, spec: DropSpec, camera: CameraSettings =
     rng = np.random.default_rng(seed)
     radius_px = spec.radius_m / camera.m_per_px
     wall_row = camera.wall_row_px
+    # the core speckle has its own stream, so a seed's other draws do not depend on it
+    speckle_seed = int(np.random.SeedSequence([seed, 1]).generate_state(1)[0])
     geometry = SceneGeometry(radius_px=radius_px, wall_row_px=wall_row,
                              surface_row_px=wall_row - spec.layer_thickness_m / camera.m_per_px,
-                             shape_phase_rad=tuple(rng.uniform(0.0, 2 * math.pi, 2)))
+                             shape_phase_rad=tuple(rng.uniform(0.0, 2 * math.pi, 2)),
+                             granule_seed=speckle_seed)
     timeline = DropTimeline(motion=motion, v_impact_m_s=spec.v_impact_m_s,
                             gravity_m_s2=spec.gravity_m_s2)
     renderer = SceneRenderer(camera, geometry, rig_seed)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.ndimage import map_coordinates
 
 from simulate.camera_settings import CameraSettings
 
@@ -72,12 +73,15 @@ class SceneGeometry:
         Rows of the flat film surface and of the wall top.
     shape_phase_rad : tuple of float
         Orientations of the granule's 2- and 3-lobed shape deviations (it does not spin).
+    granule_seed : int
+        Seed of the speckle of the granule's bright core (fixed on the granule).
     """
 
     radius_px: float
     surface_row_px: float
     wall_row_px: float
     shape_phase_rad: tuple[float, float] = (0.0, 0.0)
+    granule_seed: int = 0
 
     @property
     def wet(self) -> bool:
@@ -172,6 +176,10 @@ class SceneRenderer:
         self.static = (flat_film * self._wall_factor * self._dust).astype(np.float32)
         self.static_blurred = self._blur(self.static)
         R = geometry.radius_px
+        size = 2 * int(math.ceil(1.1 * R)) + 9
+        speckle = np.random.default_rng(geometry.granule_seed).standard_normal((size, size))
+        speckle = cv2.GaussianBlur(speckle.astype(np.float32), (0, 0), 1.2)
+        self._speckle = speckle / max(float(speckle.std()), 1e-12)
         self._pad = int(math.ceil(4.0 * camera.blur_sigma_px)) + 2
         self._meniscus_reach = R * (1.0 + camera.bridge_foot_radius + 7.0 * camera.meniscus_length)
 
@@ -331,9 +339,23 @@ class SceneRenderer:
         outer = np.minimum(u, 1.0) ** 6  # light refracted round the limb
         granule = c.granule_transmission * (1.0 + c.limb_glow * outer)
         if c.specular_core > 0:
-            granule = granule + c.specular_core * np.exp(-0.5 * (u / c.specular_core_radius) ** 2)
+            granule = granule + self._core(rows[window[0]], cols[:, window[1]], row, col)
         out[window] = alpha * granule + (1.0 - alpha) * out[window]
         return out
+
+    def _core(self, rows: np.ndarray, cols: np.ndarray, row: float, col: float) -> np.ndarray:
+        """Bright core of the backlit granule: an offset Gaussian with a speckle fixed on it."""
+        c, R = self.camera, self.geometry.radius_px
+        d_row = rows - (row + c.specular_core_offset[0] * R)
+        d_col = cols - (col + c.specular_core_offset[1] * R)
+        core = c.specular_core * np.exp(-0.5 * (d_row**2 + d_col**2)
+                                        / (c.specular_core_radius * R) ** 2)
+        if c.core_speckle == 0:
+            return core
+        half = (self._speckle.shape[0] - 1) / 2.0
+        local = np.broadcast_arrays(rows - row + half, cols - col + half)
+        speckle = map_coordinates(self._speckle, local, order=1, mode="nearest")
+        return core * np.clip(1.0 + c.core_speckle * speckle, 0.0, None)
 
     def _meniscus(self, s: Instants, k: int, cols: np.ndarray) -> np.ndarray | None:
         """Raise of the film's top edge (px) along the columns, or None when flat."""

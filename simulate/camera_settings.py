@@ -93,6 +93,11 @@ class CameraSettings:
         real sphere's core saturates the sensor.
     specular_core_radius : float
         Gaussian radius of the core as a fraction of the granule radius.
+    specular_core_offset : tuple of float
+        Offset (rows, cols) of the core from the centre, as fractions of the radius (the
+        core images the lamp through the sphere, rarely exactly on axis).
+    core_speckle : float
+        Relative amplitude of a fine speckle fixed on the core (the real core is grainy).
     asphericity : float
         Relative amplitude of the granule's 2-lobed deviation from a circle (a 3-lobed one
         of half this amplitude comes with it), random orientation per drop: real granules
@@ -161,6 +166,8 @@ class CameraSettings:
     asphericity: float = 0.01
     specular_core: float = 1.2
     specular_core_radius: float = 0.2
+    specular_core_offset: tuple[float, float] = (0.06, 0.04)
+    core_speckle: float = 0.3
     film_transmission: float = 0.55
     wall_transmission: float = 0.16
     wall_texture: float = 0.25
@@ -204,10 +211,13 @@ class CameraSettings:
                  "must be within +-0.1 rad (a camera roll of a few degrees at most)")
         _require(0 <= self.asphericity <= 0.05, name, "asphericity", self.asphericity,
                  "must be in [0, 0.05]")
+        _require(len(self.specular_core_offset) == 2
+                 and all(abs(v) <= 0.5 for v in self.specular_core_offset), name,
+                 "specular_core_offset", self.specular_core_offset,
+                 "must be two fractions of the radius within +-0.5")
         for field in ("blur_sigma_px", "read_noise_e", "specular_core", "limb_glow",
-                      "pixel_gain_sd",
-                      "liquid_lens_core",
-                      "meniscus_height", "satellite_fraction"):
+                      "core_speckle", "pixel_gain_sd", "liquid_lens_core", "meniscus_height",
+                      "satellite_fraction"):
             value = getattr(self, field)
             _require(math.isfinite(value) and value >= 0, name, field, value, "must be >= 0")
         for field in ("specular_core_radius", "meniscus_length", "bridge_top_radius",
