@@ -29,6 +29,9 @@ EDGE_WIDTH_MIN_PX = 3.0
 # Systematic part of an edge-based neck width: the optics blur of the hourglass-shaped neck and
 # the interpolation of two edges; measured on the synthetic camera (0.03-0.1 px), px.
 _EDGE_WIDTH_SYSTEMATIC_PX = 0.08
+# Systematic part of a width from the deficit area (the opaque level borrowed from wider rows,
+# the neck's shape along the rows): up to 0.2 px measured on the synthetic camera, px.
+_AREA_WIDTH_SYSTEMATIC_PX = 0.15
 # Connected means: in every row of the gap the deficit area exceeds this many noise sigmas.
 CONNECTED_SIGMAS = 5.0
 # A gap shorter than this (rows) lies wholly in the menisci at the bridge's top and foot: the
@@ -167,9 +170,12 @@ def measure_neck(
             err = math.hypot(math.sqrt(2.0) * noise / 0.4, _EDGE_WIDTH_SYSTEMATIC_PX)
             return NeckMeasurement(float(widths[i_edge]), err,
                                    float(origin[0] + first_row + i_edge), True, min_area, dark, top_w)
-    width = min_area / max(opaque_deficit, 0.05)
-    err = sigma_area / math.sqrt(3.0) / max(opaque_deficit, 0.05)
-    return NeckMeasurement(float(width), float(err), float(row), True, min_area, dark, top_w)
+    # The width of a thin neck: the smallest single-row area around the smoothed minimum (the
+    # 3-row mean would mix in the wider rows of a short filament).
+    near = areas[max(i_min - 1, 0): i_min + 2]
+    width = float(near.min()) / max(opaque_deficit, 0.05)
+    err = math.hypot(sigma_area / max(opaque_deficit, 0.05), _AREA_WIDTH_SYSTEMATIC_PX)
+    return NeckMeasurement(width, float(err), float(row), True, min_area, dark, top_w)
 
 
 def _cap_widths(

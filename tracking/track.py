@@ -57,7 +57,8 @@ class TrackSettings:
         Half length of the radial search window around the predicted radius, px; must exceed the
         prediction error plus the edge's blur.
     background_frames : int
-        Frames, spread over the recording, that build the background model.
+        Frames that build the background model: every fourth of the first
+        4 * ``background_frames``, and the last two.
     min_partial_arc : float
         A fit from less than this fraction of the rays is flagged "partial".
     bridge_exclusion_rad : float
@@ -360,8 +361,7 @@ def track_recording(
     if not isinstance(settings, TrackSettings):
         raise TypeError(f"settings must be a TrackSettings, got {type(settings).__name__}")
     n = access.n_frames
-    sample_idx = np.unique(np.linspace(0, n - 1, min(settings.background_frames, n)).round().astype(int))
-    samples = np.stack([np.asarray(access.frames[int(i)]) for i in sample_idx])
+    samples, cached = _background_samples(access, settings.background_frames)
     background = estimate_background(samples)
     lines = find_scene_lines(background)
     dry = lines.dry if expect_bridge is None else (lines.dry and not expect_bridge)
@@ -369,8 +369,7 @@ def track_recording(
     inv_bg = (1.0 / np.maximum(background.image, 1e-3 * bright)).astype(np.float32)
     loop = _Loop(access, settings, lines, inv_bg, background.noise / bright,
                  bridge_wanted=(expect_bridge is not False) and not dry)
-    loop.n_decoded = len(sample_idx)
-    cached = dict(zip(sample_idx.tolist(), samples))
+    loop.n_decoded = len(cached)
 
     rows_out: list[tuple] = []
     bar = tqdm(total=n, desc=f"tracking {access.name}", unit="frame", disable=not progress, leave=False)
@@ -391,6 +390,43 @@ def track_recording(
         raise TrackFailure(f"{access.name}: no granule found in any analysed frame")
     meta = _meta(track, lines, dry, n, loop, t_start)
     return track, meta
+
+
+#: Frames read ahead for the background are kept for the loop up to this many bytes.
+_CACHE_BYTES = 64 * 2**20
+
+
+def _background_samples(access: FrameAccess, n_samples: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+    """Frames for the background model, read so that no reader has to seek back and forth.
+
+    ``n_samples`` frames evenly among the first ``4 * n_samples`` (read in order, as the loop
+    will read them anyway; all of them are kept for the loop when they fit in
+    ``_CACHE_BYTES``) and the last two frames of the recording. The granule falls through the view during the first
+    frames and has moved (or left) by the last ones, so every pixel is uncovered in some sample.
+
+    Returns
+    -------
+    samples : ndarray, (n, rows, cols)
+    cached : dict
+        Frame index -> frame of every frame read (the loop does not read them again).
+    """
+    n = access.n_frames
+    head = min(n, 4 * n_samples)
+    stride = max(head // n_samples, 1)
+    first = np.asarray(access.frames[0])
+    keep_all = head * first.nbytes <= _CACHE_BYTES
+    cached: dict[int, np.ndarray] = {0: first}
+    samples = [first]
+    for i in range(1, head):
+        frame = np.asarray(access.frames[i])
+        if keep_all or i % stride == 0:
+            cached[i] = frame
+        if i % stride == 0:
+            samples.append(frame)
+    for i in range(max(head, n - 2), n):
+        cached[i] = np.asarray(access.frames[i])
+        samples.append(cached[i])
+    return np.stack(samples), cached
 
 
 def _analyse_frame(loop: _Loop, i: int, frame: np.ndarray) -> tuple[tuple, bool]:

@@ -127,7 +127,8 @@ def tracked(kind: str, seed: int = 0, settings: TrackSettings = TrackSettings())
     """(drop, track joined with the truth, meta) of a rendered drop, computed once per session.
 
     The track gains truth columns ``true_row_px, true_col_px, true_radius_px, true_neck_px,
-    true_phase`` for the frames it analysed.
+    true_phase`` and ``event_in_exposure`` (:func:`exposure_spans_event`) for the frames it
+    analysed.
     """
     drop, _ = rendered(kind, seed)
     track, meta = track_recording(recording(drop), settings=settings)
@@ -136,8 +137,20 @@ def tracked(kind: str, seed: int = 0, settings: TrackSettings = TrackSettings())
         true_row_px=truth["row_px"].to_numpy(), true_col_px=truth["col_px"].to_numpy(),
         true_radius_px=truth["radius_px"].to_numpy(), true_neck_px=truth["neck_px"].to_numpy(),
         true_phase=truth["phase"].to_numpy(),
+        event_in_exposure=exposure_spans_event(drop, track["frame"].to_numpy()),
     )
     return drop, joined, meta
+
+
+def exposure_spans_event(drop: RenderedDrop, frames: np.ndarray) -> np.ndarray:
+    """True for the frames whose exposure contains the surface contact, the wall contact or
+    the rupture: their image is the mean over a motion that turns or stops within the
+    exposure, while the truth is the mid-exposure state, so they measure the camera model,
+    not the tracker."""
+    s, half = drop.summary, 0.5 * drop.camera.exposure_s
+    t = np.asarray(frames) / drop.camera.fps
+    events = [s[k] for k in ("t_surface_s", "t_wall_s", "t_rupture_s") if np.isfinite(s[k])]
+    return np.any([np.abs(t - e) <= half for e in events], axis=0) if events else np.zeros(t.shape, bool)
 
 
 def centre_error(track) -> np.ndarray:
@@ -145,4 +158,4 @@ def centre_error(track) -> np.ndarray:
     return np.hypot(track["row_px"] - track["true_row_px"], track["col_px"] - track["true_col_px"]).to_numpy()
 
 
-__all__ = ["CAMERA", "KINDS", "KinematicImpact", "centre_error", "recording", "rendered", "tracked"]
+__all__ = ["CAMERA", "KINDS", "KinematicImpact", "centre_error", "exposure_spans_event", "recording", "rendered", "tracked"]
