@@ -55,6 +55,13 @@ def _model_options(func: Any) -> Any:
                         help="leave a force out (gravity, buoyancy, surface_tension, drag, "
                              "contact, lubrication, capillary_pressure, liquid_gravity); "
                              "repeatable")(func)
+    func = click.option("--rest-fraction", type=float, default=1e-3, show_default=True,
+                        help="at rest (stuck) in the film below this fraction of the impact "
+                             "speed")(func)
+    func = click.option("--max-time-ms", type=float, default=2000.0, show_default=True,
+                        help="longest simulated span (ms); not ruptured by then = stuck")(func)
+    func = click.option("--max-steps", type=int, default=20000, show_default=True,
+                        help="bound on integrator steps over the impact")(func)
     func = click.option("--rtol", type=float, default=1e-9, show_default=True,
                         help="integrator relative tolerance")(func)
     func = click.option("--rupture-rule",
@@ -92,6 +99,9 @@ def _build_params(options: dict[str, Any]) -> Any:
     changes["end_rule"] = options["end_rule"]
     changes["rupture_rule"] = options["rupture_rule"]
     changes["rtol"] = options["rtol"]
+    changes["max_steps"] = options["max_steps"]
+    changes["max_time_s"] = options["max_time_ms"] * 1e-3
+    changes["rest_fraction"] = options["rest_fraction"]
     changes["disabled_forces"] = frozenset(options["disable"])
     try:
         return ImpactParams.paper_default().replace(**changes)

@@ -30,7 +30,8 @@ def test_dry_json_gives_the_papers_dry_restitution() -> None:
 def test_lab_units_reach_the_simulator_in_si() -> None:
     code, out = _run("--layer-um", "250", "--viscosity-mpas", "10", "--velocity", "1.5",
                      "--diameter-mm", "2", "--surface-tension-mn-m", "60", "--cutoff-um", "5",
-                     "--receding-deg", "45", "--rupture-mm", "1.5", "--json")
+                     "--receding-deg", "45", "--rupture-mm", "1.5", "--max-time-ms", "50",
+                     "--json")
     assert code == 0
     p = json.loads(out)["params"]
     assert p["layer_thickness_m"] == pytest.approx(250e-6, rel=1e-12)
@@ -41,6 +42,7 @@ def test_lab_units_reach_the_simulator_in_si() -> None:
     assert p["layer_lubrication_cutoff_m"] == pytest.approx(5e-6, rel=1e-12)
     assert p["liquid_receding_angle_rad"] == pytest.approx(0.785398163, rel=1e-9)
     assert p["rupture_height_m"] == pytest.approx(1.5e-3, rel=1e-12)
+    assert p["numerics_max_time_s"] == pytest.approx(0.05, rel=1e-12)
 
 
 def test_human_output_and_bad_value_is_a_clean_error() -> None:
