@@ -140,9 +140,10 @@ def main() -> None:
         "",
         markdown_table(table),
         "",
-        "Threshold + moments is fast but the film, the bridge and the menisci add dark pixels to "
-        "its blob. trackpy, given our background model and a large enough diameter, is accurate "
-        "in free flight but slow, and it cannot leave the bridge and the film out.",
+        "In the film and with the bridge, the film band, the bridge and the menisci add dark "
+        "pixels to the blob that threshold + moments and trackpy average over; neither can leave "
+        "them out. In free flight both are pulled by the granule's non-uniform darkness (limb "
+        "glow, specular core), which the edge-based fit does not see.",
     ]
     (RESULTS / "tracking_baselines.md").write_text("\n".join(text) + "\n")
     fig, ax = plt.subplots(figsize=(6.5, 3.5))
