@@ -142,8 +142,9 @@ def main() -> None:
         "",
         "In the film and with the bridge, the film band, the bridge and the menisci add dark "
         "pixels to the blob that threshold + moments and trackpy average over; neither can leave "
-        "them out. In free flight both are pulled by the granule's non-uniform darkness (limb "
-        "glow, specular core), which the edge-based fit does not see.",
+        "them out. In free flight their blob centroids sit a few tenths of a pixel from the "
+        "outline's centre on this camera (its granule is 1 % aspherical, with a specular core "
+        "and a limb glow); the causes were not separated.",
     ]
     (RESULTS / "tracking_baselines.md").write_text("\n".join(text) + "\n")
     fig, ax = plt.subplots(figsize=(6.5, 3.5))
