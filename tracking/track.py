@@ -124,7 +124,8 @@ class TrackMeta:
     rupture_t_s, rupture_t_err_s : float
         Sub-frame rupture time and its one-sigma uncertainty, s (NaN if no rupture).
     radius_free_px, radius_free_err_px : float
-        Granule radius over the free-fall frames (before the film) and its one-sigma
+        Granule radius over the free-fall frames (before the impact, whole outline seen) and its
+        one-sigma
         uncertainty (standard error of the mean and the fit's systematic floor
         :data:`tracking.granule.SYSTEMATIC_PX` in quadrature), px;
         ``granule diameter / (2 * radius_free_px)`` calibrates the scale.
@@ -196,6 +197,7 @@ class _Loop:
         self.inv_ref = inv_background[self.ref_rows, self.ref_cols]
         self.history: list[tuple[int, float, float, float]] = []  # (frame, row, col, radius)
         self.impacted = False
+        self.impact_frame = math.inf
         self.left_wall_frame: int | None = None
         self.touched_wall = False
         self.rupture_seen_frame: int | None = None
@@ -449,7 +451,8 @@ def _analyse_frame(loop: _Loop, i: int, frame: np.ndarray) -> tuple[tuple, bool]
     lowest = fit.row_px + fit.radius_px
     in_film = lowest > lines.surface_row_at(fit.col_px) + 0.5 and not lines.dry
     touching = lowest >= lines.wall_row_at(fit.col_px) - 1.0
-    loop.impacted |= in_film or touching or _bounced(loop.history, lowest - lines.surface_row_at(fit.col_px), fit.radius_px)
+    if not loop.impacted and (in_film or touching or _bounced(loop.history, lowest - lines.surface_row_at(fit.col_px), fit.radius_px)):
+        loop.impacted, loop.impact_frame = True, i
     neck = None
     if loop.bridge_active() and not in_film and roi is not None:
         neck = loop.neck(fit, roi)
@@ -521,10 +524,9 @@ def _meta(track: pd.DataFrame, lines: SceneLines, dry: bool, n: int, loop: _Loop
         faded = sub["frame"].isin(loop.faded_frames).to_numpy()
         rupture = find_rupture(sub["frame"].to_numpy(), sub["t_s"].to_numpy(), sub["neck_px"].to_numpy(),
                                sub["bridge"].to_numpy(), faded)
-    free = track[(track["quality"] == "ok") & ~track["in_film"] & ~track["touching_wall"]]
-    if track["in_film"].any() or track["touching_wall"].any():
-        first_contact = int(track.loc[track["in_film"] | track["touching_wall"], "frame"].iloc[0])
-        free = free[free["frame"] < first_contact]
+    # Free fall: before the impact, the whole outline seen (the radius is refined only then).
+    whole = track["n_edge_points"] >= 0.9 * loop.settings.n_rays
+    free = track[(track["quality"] == "ok") & whole & (track["frame"] < loop.impact_frame)]
     if len(free) >= 2:
         radius = float(free["radius_px"].mean())
         sem = float(free["radius_px"].std(ddof=1) / math.sqrt(len(free)))
