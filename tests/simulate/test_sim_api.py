@@ -48,9 +48,10 @@ def test_dense_solution_starts_at_impact_and_matches_trajectory(result: Simulati
     assert np.all(np.isnan(result.sol([-1.0, result.t_end_s + 1.0])))
 
 
-def test_rebound_ends_at_rupture_height(result: SimulationResult) -> None:
-    if result.stuck or result.params.layer.dry:
-        pytest.skip("no bridge in this case")
+@pytest.mark.parametrize("case", ["thin", "default"])
+def test_rebound_ends_at_rupture_height(case: str) -> None:
+    result = simulate_impact(ImpactParams.paper_default().replace(**CASES[case]))
+    assert not result.stuck
     x_end = result.sol(result.t_rupture_s)[0, 0]
     # rupture height is -x at rupture; the event is located on the dense output to ~1e-14 s
     assert -x_end == pytest.approx(result.rupture_height_m, rel=1e-9)
