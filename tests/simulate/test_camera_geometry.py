@@ -185,3 +185,28 @@ def test_exposure_mean_centre_is_what_a_bounce_frame_shows() -> None:
     rows, _ = np.indices(dark.shape)
     # 0.05 px: 8-bit rounding of a 20 px smear; the mid-exposure truth is > 1 px away
     assert np.sum(rows * dark) / dark.sum() == pytest.approx(frame.row_mean_px, abs=0.05)
+
+
+def test_moving_boxes_equal_the_whole_frame_composition() -> None:
+    """Pasting boxes on the cached static scene changes nothing against drawing everything."""
+    from simulate import camera_compose as cc
+    from simulate.camera_timeline import DropTimeline
+
+    camera = CameraSettings(pinch_off=True, tilt_rad=0.0)
+    motion = KinkedMotion()
+    spec = DropSpec(radius_m=0.875e-3, layer_thickness_m=200e-6, v_impact_m_s=motion.v)
+    renderer = SceneRenderer(camera, SceneGeometry(35.0, camera.wall_row_px - 8.0,
+                                                   camera.wall_row_px, (0.4, 1.1), 3), rig_seed=2)
+    composer = cc._Composer(DropTimeline(motion, motion.v, 9.80665), spec, camera, renderer)
+    rows, cols = renderer._rows, renderer._cols
+    flat = renderer._film_factor(rows, np.zeros_like(cols))
+    static = renderer.static.astype(np.float64)
+    # approach, in the film, bridge, just after rupture (remnants, satellite), flight
+    for t in (-1e-3, 0.5 * motion.t_wall_contact_s, 0.5 * (motion.t_emerge_s + motion.t_rupture_s),
+              motion.t_rupture_s + 0.2e-3, motion.t_rupture_s + 2e-3):
+        instants = composer.instants(t + cc._exposure_offsets(composer, t, camera))
+        whole = sum(renderer._instant(instants, k, rows, cols, static, flat)
+                    for k in range(len(instants.row_px))) / len(instants.row_px)
+        # 1e-5 of the backlight (float32 maps); measured: identical, the margins hold the blur
+        np.testing.assert_allclose(renderer.transmission(instants), renderer._blur(whole),
+                                   atol=1e-5, rtol=0)
