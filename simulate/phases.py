@@ -42,8 +42,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from simulate import forces as F
-from simulate.fused_rhs import fused_acceleration
 from simulate.bridge import BridgeGeometry, attraction_limit_height, pinned_wetted_angle
+from simulate.fused_rhs import fused_acceleration
 from simulate.params import ImpactParams
 from simulate.rupture import entrained_volume_m3, rule_rupture_height
 from simulate.stepper import Event
@@ -127,7 +127,27 @@ SEGMENTS: dict[str, SegmentSpec] = {s.name: s for s in (
 
 @dataclass(frozen=True)
 class ImpactSetup:
-    """Constants of one impact derived once from :class:`ImpactParams` (SI)."""
+    """Constants of one impact derived once from :class:`ImpactParams` (SI).
+
+    Attributes
+    ----------
+    mass_kg, radius_m : float
+        Granule mass (kg) and radius (m).
+    stiffness_n_m1_5, damping_alpha, damping_n_s_m1_25 : float
+        k'_el (N/m^1.5), α_d, and α_d sqrt(m k'_el) (N s/m^1.25) after resolving the options.
+    layer_m, cutoff_m : float
+        Film thickness h_s and lubrication cut-off gap h_r (m).
+    rest_speed_m_s : float
+        Speed below which the granule is at rest in the film (m/s).
+    bridge : BridgeGeometry or None
+        The toroidal bridge of interval IV (None on a dry wall).
+    rupture_height_m, attraction_limit_m : float
+        Rupture height from the rule and the height up to which the bridge attracts (m).
+    carried_volume_m3 : float
+        Liquid lifted with the granule in interval IV (m^3).
+    hertz_overlap_m : float
+        Undamped Hertz peak overlap (5 m v^2 / (4 k'_el))^(2/5), the contact's length scale (m).
+    """
 
     params: ImpactParams
     mass_kg: float
