@@ -48,6 +48,11 @@ class FitSettings:
     rebound_window_s : float
         Duration of the rebound window, starting at the first free frame after rupture
         (dry: after the loss of contact).
+    rebound_skip_s : float
+        Wet drops: the rebound window starts this long after the rupture (when enough
+        frames remain), because the bridge remnant and satellite drop below the granule
+        bias its tracked bottom edge for the first few frames (about 0.08 px at 4000 fps,
+        which would add ~2 mm/s to v_R). The fit is still evaluated at the rupture.
     surface_margin_m : float
         Frames whose granule bottom is closer than this to the surface (``x > -margin``) are
         excluded from both fits (meniscus, reflections, partial edges).
@@ -58,7 +63,8 @@ class FitSettings:
     clip_sigma : float
         Outlier threshold in robust standard deviations of the residuals.
     window_factors : tuple of float
-        Window-duration factors tried for the window-sensitivity part of ``e_n_err``.
+        Factors on the window durations and on the rebound skip tried for the
+        window-sensitivity part of ``e_n_err``.
     margin_factor : float
         The surface margin is also tried multiplied by this factor.
     rest_window_s, rest_speed_m_s : float
@@ -74,6 +80,7 @@ class FitSettings:
 
     approach_window_s: float = 6.0e-3
     rebound_window_s: float = 3.0e-3
+    rebound_skip_s: float = 0.75e-3
     surface_margin_m: float = 0.15e-3
     min_frames: int = 5
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2
@@ -383,6 +390,9 @@ def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
             return _Windows(approach, np.array([], dtype=int), np.nan, np.nan, "")
         raise FitError(f"no free-flight frames after the rupture at {rupture_t * 1e3:.3f} ms")
     rebound = _leading_run(free, int(after[0]))
+    settled = rebound[t[rebound] > rupture_t + s.rebound_skip_s]
+    if settled.size and _limit(settled, t, s.rebound_window_s).size >= s.min_frames:
+        rebound = settled
     frame_s = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     err = max(rupture_err if np.isfinite(rupture_err) else 0.0, s.rupture_lag_frames * frame_s / np.sqrt(3.0))
     return _Windows(approach, _limit(rebound, t, s.rebound_window_s), rupture_t, err, source)
@@ -527,6 +537,7 @@ def _variants(s: FitSettings) -> list[FitSettings]:
     for f in s.window_factors:
         out.append(replace(s, approach_window_s=s.approach_window_s * f))
         out.append(replace(s, rebound_window_s=s.rebound_window_s * f))
+        out.append(replace(s, rebound_skip_s=s.rebound_skip_s * f))
     return out
 
 

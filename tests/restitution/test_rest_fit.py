@@ -39,9 +39,12 @@ def test_e_n_and_v_match_the_truth(condition: str) -> None:
     assert all(f.success for f, _ in results), [f.message for f, _ in results]
     assert [f.stuck for f, _ in results] == [t.stuck for _, t in results]
     err = np.abs([f.e_n - t.e_n for f, t in results])
-    # a quarter of the end-to-end budget (see the module docstring)
-    assert np.median(err) <= 0.005 / 4
-    assert np.max(err) <= 0.015 / 4
+    # a quarter of the end-to-end budget at the paper's 2.36 m/s (module docstring);
+    # the fits control the speeds, so at a lower impact speed the same speed error is a
+    # larger e_n error: the budget scales with 2.36 / v
+    scale = 2.36 / CONDITIONS[condition].get("v", 2.36)
+    assert np.median(err) <= 0.005 / 4 * scale
+    assert np.max(err) <= 0.015 / 4 * scale
     v_rel = np.abs([(f.v_m_s - t.v_m_s) / t.v_m_s for f, t in results])
     assert np.max(v_rel) <= 0.005 / 2
     for f, t in results:
