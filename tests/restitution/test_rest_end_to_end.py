@@ -142,7 +142,8 @@ def test_fifty_drop_condition_through_the_simulator(tmp_path: Path) -> None:
     drops, truth = _simulated_batch(tmp_path, "thin", n_drops=50, jobs=2)
     _check_against_truth(drops, truth)
     pulls = (drops["e_n"].to_numpy(float) - truth["e_n"].to_numpy(float)) / drops["e_n_err"].to_numpy(float)
-    assert np.std(pulls) <= 1.2  # reported sigma not smaller than the real spread (50 drops)
+    # reported sigma not smaller than the real error, bias included: RMS of the pulls (50 drops)
+    assert np.sqrt(np.mean(pulls**2)) <= 1.2
 
     from restitution.stats import per_condition
 

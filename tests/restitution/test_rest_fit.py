@@ -83,12 +83,13 @@ def test_reported_uncertainty_is_honest() -> None:
         for f, t in _fits(condition, range(20, 40)):
             pulls.append((f.e_n - t.e_n) / f.e_n_err)
     pulls = np.asarray(pulls)
-    # not smaller than the real spread: the pull scatter must not exceed 1 (+ 20 % for 60
-    # samples' sampling error of a standard deviation) ...
-    assert np.std(pulls) <= 1.2
+    rms = np.sqrt(np.mean(pulls**2))  # RMS, not std: a bias must be covered too
+    # not smaller than the real error: the pull RMS must not exceed 1 (+ 20 % for 60
+    # samples' sampling error) ...
+    assert rms <= 1.2
     assert np.mean(np.abs(pulls) <= 2) >= 0.9
     # ... and not uselessly large either (a sigma 5x too big would hide real errors)
-    assert np.std(pulls) >= 0.2
+    assert rms >= 0.2
 
 
 def test_failure_is_a_value_with_a_reason() -> None:
