@@ -159,3 +159,32 @@ def test_twelve_bit_camera():
     err = np.hypot(t["row_px"].to_numpy() - truth["row_px"].to_numpy(), t["col_px"].to_numpy() - truth["col_px"].to_numpy())
     assert np.sqrt(np.nanmean(err[free] ** 2)) <= 0.1
     assert abs(meta.rupture_t_s - drop.summary["t_rupture_s"]) <= 0.5 * FRAME_S
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"flicker_amplitude": 0.05, "dust_specks": 25},      # strong lamp flicker, dirty optics
+        {"full_well_e": 2000.0, "read_noise_e": 40.0},       # ~3x the shot noise
+        {"blur_sigma_px": 2.0},                              # defocus
+    ],
+    ids=["flicker+dust", "noise", "blur"],
+)
+def test_robust_to_a_worse_camera(changes):
+    from trk_scenes import CAMERA, exposure_spans_event, recording
+
+    from tracking.track import track_recording
+
+    drop, _ = rendered("wet", 3, CAMERA.replace(**changes))
+    t, meta = track_recording(recording(drop))
+    truth = drop.truth.set_index("frame").loc[t["frame"]]
+    free = ((truth["phase"] == "approach").to_numpy()
+            & ~exposure_spans_event(drop, t["frame"].to_numpy()))
+    err = np.hypot(t["row_px"].to_numpy() - truth["row_px"].to_numpy(), t["col_px"].to_numpy() - truth["col_px"].to_numpy())
+    # The targets hold on a worse camera too, except the 0.3 % calibration under a
+    # 2 px defocus: the rim level is then read inside the edge's blur and the radius reads
+    # ~0.8 % large (docs/tracking.md); it must stay within 1 %.
+    assert np.sqrt(np.nanmean(err[free] ** 2)) <= 0.1
+    radius_tol = 0.01 if "blur_sigma_px" in changes else 0.003
+    assert abs(meta.radius_free_px / drop.summary["radius_px"] - 1.0) <= radius_tol
+    assert abs(meta.rupture_t_s - drop.summary["t_rupture_s"]) <= 0.5 * FRAME_S
