@@ -13,25 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from tracking.track import TrackMeta
+
 G = 9.80665
-
-
-@dataclass(frozen=True)
-class FakeMeta:
-    """The TrackMeta fields the restitution layer reads (CONTRACTS.md section 4)."""
-
-    wall_row_px: float
-    surface_row_px: float
-    tilt_rad: float
-    dry: bool
-    rupture_frame: int | None
-    rupture_t_s: float
-    rupture_t_err_s: float
-    radius_free_px: float
-    radius_free_err_px: float
-    n_frames: int
-    n_decoded: int
-    elapsed_s: float
 
 
 @dataclass(frozen=True)
@@ -68,7 +52,7 @@ def make_drop(
     outliers: int = 1,
     n_frames: int = 140,
     seed: int = 0,
-) -> tuple[pd.DataFrame, FakeMeta, DropTruth]:
+) -> tuple[pd.DataFrame, TrackMeta, DropTruth]:
     """One synthetic drop: (track table, meta, truth).
 
     A stuck drop comes to rest at ``rest_x_m`` (default: half the film depth) and shows no
@@ -117,7 +101,7 @@ def make_drop(
         rupture_t, rupture_err, rupture_frame = (k + 0.5) / fps, 1 / fps / np.sqrt(12), k + 1
     else:
         rupture_t, rupture_err, rupture_frame = np.nan, np.nan, None
-    meta = FakeMeta(
+    meta = TrackMeta(
         wall_row_px=surface_row + layer_m / m_per_px, surface_row_px=surface_row, tilt_rad=0.0,
         dry=dry, rupture_frame=rupture_frame, rupture_t_s=rupture_t, rupture_t_err_s=rupture_err,
         radius_free_px=radius_px, radius_free_err_px=0.02, n_frames=n_frames, n_decoded=n_frames,

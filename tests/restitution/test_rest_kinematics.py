@@ -5,18 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from rest_synthetic import FakeMeta, make_drop
+from rest_synthetic import make_drop
 
 from restitution.errors import KinematicsError
 from restitution.kinematics import calibrate_scale, smoothed_velocity, to_physical
+from tracking.track import TrackMeta
 
 
-def _meta(**kw) -> FakeMeta:
+def _meta(**kw) -> TrackMeta:
     base = dict(wall_row_px=480.0, surface_row_px=472.0, tilt_rad=0.0, dry=False, rupture_frame=None,
                 rupture_t_s=np.nan, rupture_t_err_s=np.nan, radius_free_px=35.0, radius_free_err_px=0.1,
                 n_frames=3, n_decoded=3, elapsed_s=0.0)
     base.update(kw)
-    return FakeMeta(**base)
+    return TrackMeta(**base)
 
 
 def _track(rows: list[float]) -> pd.DataFrame:
