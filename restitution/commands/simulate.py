@@ -9,10 +9,12 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import click
+from click.core import ParameterSource
 
 #: lab-unit option -> (flat ImpactParams name, factor to SI, help)
 LAB_OPTIONS: dict[str, tuple[str, float, str]] = {
@@ -44,10 +46,41 @@ def _defaults() -> dict[str, float]:
             for opt, (name, factor, _) in LAB_OPTIONS.items()}
 
 
+#: the other model options -> the flat SI changes an explicitly given value makes
+OTHER_OPTIONS: dict[str, Callable[[Any], dict[str, Any]]] = {
+    "dry_e": lambda e: {"damping_alpha": None, "dry_restitution": e},
+    "youngs_gpa": lambda e: {"stiffness_n_m1_5": None, "youngs_modulus_pa": e * 1e9},
+    "poisson": lambda nu: {"poisson_ratio": nu},
+    "end_rule": lambda rule: {"end_rule": rule},
+    "rupture_rule": lambda rule: {"rupture_rule": rule},
+    "rtol": lambda rtol: {"rtol": rtol},
+    "max_steps": lambda n: {"max_steps": n},
+    "max_time_ms": lambda ms: {"max_time_s": ms * 1e-3},
+    "rest_fraction": lambda f: {"rest_fraction": f},
+    "disable": lambda names: {"disabled_forces": frozenset(names)},
+}
+
+
 @dataclass
 class _Context:
+    """What the group passes to its sub-commands.
+
+    ``changes`` are the model options given explicitly on the command line (by option, as
+    flat SI changes); they override a parameter file, also one given to a sub-command.
+    """
+
     params: Any
     as_json: bool
+    changes: dict[str, tuple[str, dict[str, Any]]]
+
+
+def _params_file_option(func: Any) -> Any:
+    return click.option(
+        "--params", "params_file", type=click.Path(dir_okay=False, path_type=Path),
+        default=None, metavar="FILE",
+        help="start from a parameter file written by `wetimpact compare --fit` "
+             "(fitted_params.json); options given on the command line override its "
+             "values")(func)
 
 
 def _model_options(func: Any) -> Any:
@@ -80,33 +113,64 @@ def _model_options(func: Any) -> Any:
     for opt, (_, _, text) in reversed(list(LAB_OPTIONS.items())):
         func = click.option(f"--{opt}", type=float, default=defaults[opt], show_default=True,
                             help=text)(func)
-    return func
+    return _params_file_option(func)
 
 
-def _build_params(options: dict[str, Any]) -> Any:
+def _explicit_changes(ctx: click.Context,
+                      options: dict[str, Any]) -> dict[str, tuple[str, dict[str, Any]]]:
+    """The model options given on the command line: option -> (value as typed, SI changes)."""
+    given = {name for name in options
+             if ctx.get_parameter_source(name) not in (None, ParameterSource.DEFAULT)}
+    if {"alpha_d", "dry_e"} <= given:
+        raise click.ClickException("give --alpha-d or --dry-e, not both")
+    if {"stiffness_mn_m15", "youngs_gpa"} <= given:
+        raise click.ClickException("give --stiffness-mn-m15 or --youngs-gpa, not both")
+    changes: dict[str, tuple[str, dict[str, Any]]] = {}
+    for opt, (name, factor, _) in LAB_OPTIONS.items():
+        key = opt.replace("-", "_")
+        if key in given:
+            changes[f"--{opt}"] = (f"{options[key]:g}", {name: options[key] * factor})
+    for key, to_si in OTHER_OPTIONS.items():
+        if key in given:
+            value = options[key]
+            shown = ",".join(value) if key == "disable" else f"{value}"
+            changes[f"--{key.replace('_', '-')}"] = (shown, to_si(value))
+    return changes
+
+
+def _load_params_file(path: Path) -> Any:
+    from restitution.model_fit import load_params_file
+
+    try:
+        return load_params_file(path)
+    except ValueError as err:
+        raise click.ClickException(f"--params {err}") from err
+
+
+def _apply_changes(base: Any, changes: dict[str, tuple[str, dict[str, Any]]]) -> Any:
+    """``base`` with the explicit options applied; a bad value names its option."""
+    merged: dict[str, Any] = {}
+    for _, flat in changes.values():
+        merged.update(flat)
+    try:
+        return base.replace(**merged)
+    except ValueError as err:
+        for option, (shown, flat) in changes.items():
+            try:
+                base.replace(**flat)
+            except ValueError as own:
+                raise click.ClickException(f"{option} {shown}: {own}") from own
+        raise click.ClickException(str(err)) from err
+
+
+def _resolve_params(changes: dict[str, tuple[str, dict[str, Any]]],
+                    params_file: Path | None) -> Any:
+    """Parameter file (or the paper's defaults) overridden by the explicit options."""
     from simulate.params import ImpactParams
 
-    changes: dict[str, Any] = {}
-    for opt, (name, factor, _) in LAB_OPTIONS.items():
-        changes[name] = options[opt.replace("-", "_")] * factor
-    if options["dry_e"] is not None:
-        changes["damping_alpha"] = None
-        changes["dry_restitution"] = options["dry_e"]
-    if options["youngs_gpa"] is not None:
-        changes["stiffness_n_m1_5"] = None
-        changes["youngs_modulus_pa"] = options["youngs_gpa"] * 1e9
-    changes["poisson_ratio"] = options["poisson"]
-    changes["end_rule"] = options["end_rule"]
-    changes["rupture_rule"] = options["rupture_rule"]
-    changes["rtol"] = options["rtol"]
-    changes["max_steps"] = options["max_steps"]
-    changes["max_time_s"] = options["max_time_ms"] * 1e-3
-    changes["rest_fraction"] = options["rest_fraction"]
-    changes["disabled_forces"] = frozenset(options["disable"])
-    try:
-        return ImpactParams.paper_default().replace(**changes)
-    except ValueError as err:
-        raise click.ClickException(str(err)) from err
+    base = ImpactParams.paper_default() if params_file is None else _load_params_file(
+        params_file)
+    return _apply_changes(base, changes)
 
 
 def _jsonable(value: Any) -> Any:
@@ -152,7 +216,8 @@ def _print_human(result: Any) -> None:
 @_model_options
 @click.option("--json", "as_json", is_flag=True, help="print the result as JSON")
 @click.pass_context
-def simulate(ctx: click.Context, as_json: bool, **options: Any) -> None:
+def simulate(ctx: click.Context, as_json: bool, params_file: Path | None,
+             **options: Any) -> None:
     """Simulate one impact with the paper's force balance (Eq 1-11), or sweep / find h_st.
 
     \b
@@ -161,10 +226,14 @@ def simulate(ctx: click.Context, as_json: bool, **options: Any) -> None:
       wetimpact simulate --layer-um 0 --alpha-d 0.23 --json        # dry: e_n 0.738
       wetimpact simulate sweep --vary layer-um=0:1000:101 --out sweep/
       wetimpact simulate --velocity 1.0 sticking --vary viscosity-mpas=1,4.5,10,30 --out hst/
-    The model options before a sub-command set the fixed parameters of the sweep.
+      wetimpact simulate --params results/fitted_params.json --layer-um 500
+    The model options before a sub-command set the fixed parameters of the sweep. With
+    --params FILE the parameters come from the file and only the options given on the
+    command line override them (the defaults shown are the paper's, used without a file).
     """
-    params = _build_params(options)
-    ctx.obj = _Context(params, as_json)
+    changes = _explicit_changes(ctx, options)
+    params = _resolve_params(changes, params_file)
+    ctx.obj = _Context(params, as_json, changes)
     if ctx.invoked_subcommand is not None:
         return
     from simulate.integrate import simulate_impact
@@ -181,8 +250,11 @@ def simulate(ctx: click.Context, as_json: bool, **options: Any) -> None:
         raise click.ClickException(result.message)
 
 
-def _parse_vary(items: tuple[str, ...]) -> dict[str, list[float]]:
-    """``NAME=START:STOP:N`` (linear) or ``NAME=a,b,c`` in lab units -> SI grid."""
+def _parse_vary(items: tuple[str, ...], base: Any) -> dict[str, list[float]]:
+    """``NAME=START:STOP:N`` (linear) or ``NAME=a,b,c`` in lab units -> SI grid.
+
+    Every value is checked against ``base`` (ImpactParams): a bad one names its --vary.
+    """
     import numpy as np
 
     grid: dict[str, list[float]] = {}
@@ -203,6 +275,11 @@ def _parse_vary(items: tuple[str, ...]) -> dict[str, list[float]]:
         if values.size == 0:
             raise click.BadParameter(f"{item!r}: no values", param_hint="--vary")
         grid[flat] = [float(v) * factor for v in values]
+        for value in grid[flat]:
+            try:
+                base.replace(**{flat: value})
+            except ValueError as err:
+                raise click.ClickException(f"--vary {item}: {err}") from err
     if not grid:
         raise click.BadParameter("give at least one --vary", param_hint="--vary")
     return grid
@@ -211,20 +288,28 @@ def _parse_vary(items: tuple[str, ...]) -> dict[str, list[float]]:
 @simulate.command("sweep")
 @click.option("--vary", multiple=True, required=True, metavar="NAME=SPEC",
               help="parameter to sweep in lab units: NAME=START:STOP:N or NAME=a,b,c "
-                   "(e.g. layer-um=0:1000:101); repeat for a grid")
+                   "(e.g. layer-um=0:1000:101); repeat for a grid. NAME: "
+                   + ", ".join(LAB_OPTIONS))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               required=True, help="output folder (sweep.csv and figures)")
 @click.option("--processes", type=click.IntRange(1, 64), default=2, show_default=True,
               help="worker processes")
+@_params_file_option
 @click.pass_obj
-def sweep_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path, processes: int) -> None:
-    """Run a parameter sweep; write sweep.csv (SI columns) and Fig 11/12-style PNGs."""
+def sweep_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path, processes: int,
+                  params_file: Path | None) -> None:
+    """Run a parameter sweep; write sweep.csv (SI columns) and Fig 11/12-style PNGs.
+
+    The parameters not swept are the group's (the options before `sweep`); --params FILE
+    here replaces the group's file, the options given before `sweep` still override it.
+    """
     from simulate.sweep import sweep
     from simulate.sweep_plots import plot_energy_vs_layer, plot_restitution_vs_layer
 
-    grid = _parse_vary(vary)
+    params = ctx.params if params_file is None else _resolve_params(ctx.changes, params_file)
+    grid = _parse_vary(vary, params)
     try:
-        table = sweep(ctx.params, grid, processes=processes, progress=True)
+        table = sweep(params, grid, processes=processes, progress=True)
     except ValueError as err:
         raise click.ClickException(str(err)) from err
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -245,7 +330,8 @@ def sweep_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path, processes
 
 @simulate.command("sticking")
 @click.option("--vary", multiple=True, required=True, metavar="NAME=SPEC",
-              help="parameters to vary (lab units), e.g. viscosity-mpas=1,4.5,10,30")
+              help="parameters to vary (lab units) as in `sweep --vary`, e.g. "
+                   "viscosity-mpas=1,4.5,10,30; NAME: any but layer-um")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="output folder (sticking.csv and a Fig 9-style PNG)")
 @click.option("--max-layer-um", type=float, default=5000.0, show_default=True,
@@ -254,19 +340,32 @@ def sweep_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path, processes
               help="bisection tolerance on h_st (µm)")
 @click.option("--processes", type=click.IntRange(1, 64), default=2, show_default=True,
               help="worker processes")
+@_params_file_option
 @click.pass_obj
 def sticking_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path | None,
-                     max_layer_um: float, tol_um: float, processes: int) -> None:
-    """Sticking thickness h_st (thinnest film the granule sticks on), paper Fig 9."""
+                     max_layer_um: float, tol_um: float, processes: int,
+                     params_file: Path | None) -> None:
+    """Sticking thickness h_st (thinnest film the granule sticks on), paper Fig 9.
+
+    The fixed parameters are the group's (the options before `sticking`); --params FILE
+    here replaces the group's file, the options given before `sticking` still override it.
+    """
     from simulate.sweep import sticking_curve
     from simulate.sweep_plots import plot_sticking_thickness
 
-    grid = _parse_vary(vary)
+    params = ctx.params if params_file is None else _resolve_params(ctx.changes, params_file)
+    grid = _parse_vary(vary, params)
     if "layer_thickness_m" in grid:
         raise click.BadParameter("the layer thickness is what is solved for; vary something "
                                  "else", param_hint="--vary")
+    # the thickest film ImpactParams accepts is 0.1 m
+    for option, value, high in (("--max-layer-um", max_layer_um, 1e5),
+                                ("--tol-um", tol_um, max_layer_um)):
+        if not (math.isfinite(value) and 0.0 < value <= high):
+            raise click.ClickException(f"{option} {value:g}: must be a finite number in "
+                                       f"(0, {high:g}]")
     try:
-        table = sticking_curve(ctx.params, grid, high_m=max_layer_um * 1e-6,
+        table = sticking_curve(params, grid, high_m=max_layer_um * 1e-6,
                                xtol_m=tol_um * 1e-6, processes=processes, progress=True)
     except ValueError as err:
         raise click.ClickException(str(err)) from err
