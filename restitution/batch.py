@@ -169,6 +169,7 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
             kin = to_physical(
                 track, meta, mm_per_px=rec.mm_per_px,
                 granule_diameter_mm=conditions.get("granule_diameter_mm"),
+                frame_cols=rec.frames.shape[1],
             )
             fit = fit_impact(kin, settings.fit)
             row.update(fit.as_row())

@@ -173,6 +173,7 @@ def to_physical(
     *,
     mm_per_px: float | None = None,
     granule_diameter_mm: float | None = None,
+    frame_cols: int | None = None,
 ) -> Kinematics:
     """Convert a Track (pixels, frames) into the paper's kinematics (SI).
 
@@ -188,6 +189,10 @@ def to_physical(
         Known scale, mm per pixel.
     granule_diameter_mm : float, optional
         Known granule diameter, mm, to calibrate the scale when ``mm_per_px`` is None.
+    frame_cols : int, optional
+        Frame width, px. When given, the tilted surface line (``meta.tilt_rad``, through
+        ``surface_row_px`` at the middle column ``(frame_cols - 1) / 2``) is evaluated at the
+        granule's column; otherwise the surface is taken as level.
 
     Returns
     -------
@@ -198,8 +203,8 @@ def to_physical(
     -----
     Units in: pixels (row index growing downward, pixel centres at integer rows) and
     seconds. Units out: metres and seconds. With ``R`` the free-flight radius,
-    ``x = (row_px + R - surface_row_px) * m_per_px``, so ``x = 0`` when the granule's lowest
-    point is on the surface line.
+    ``x = (row_px + R - surface_row(col_px)) * m_per_px``, so ``x = 0`` when the granule's
+    lowest point is on the surface line.
     """
     missing = [c for c in REQUIRED_TRACK_COLUMNS if c not in track.columns]
     if missing:
@@ -215,7 +220,12 @@ def to_physical(
     usable = (track["quality"] != "lost") & track["row_px"].notna() & track["t_s"].notna()
     rows = track.loc[usable].sort_values("t_s")
     s = scale.m_per_px
-    x_m = ((rows["row_px"] + radius_px - surface_row) * s).to_numpy(dtype=float)
+    surface = np.full(len(rows), surface_row)
+    tilt = float(meta.tilt_rad)
+    if frame_cols is not None and np.isfinite(tilt) and "col_px" in rows.columns:
+        offset = np.tan(tilt) * (rows["col_px"].to_numpy(dtype=float) - (frame_cols - 1) / 2.0)
+        surface = surface + np.nan_to_num(offset)
+    x_m = (rows["row_px"].to_numpy(dtype=float) + radius_px - surface) * s
     t_s = rows["t_s"].to_numpy(dtype=float)
     row_err = _column(rows, "row_err_px", np.nan).to_numpy(dtype=float)
     table = pd.DataFrame(

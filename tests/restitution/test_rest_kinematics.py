@@ -68,3 +68,14 @@ def test_lost_frames_are_dropped_and_missing_columns_named() -> None:
     assert kin.table["x_m"].notna().all()
     with pytest.raises(KinematicsError, match="row_px"):
         to_physical(track.drop(columns="row_px"), meta, mm_per_px=0.025)
+
+
+def test_a_tilted_surface_is_evaluated_at_the_granule_column() -> None:
+    # surface row 472 at the middle column 127.5 of a 256-px frame, rising 1 px per 100 px
+    # to the right; a granule 100 px right of the middle touches it 1 px higher up
+    tilt = float(np.arctan(-0.01))
+    track = _track([436.0]).assign(col_px=227.5)
+    level = to_physical(track, _meta(tilt_rad=tilt), mm_per_px=0.025)
+    tilted = to_physical(track, _meta(tilt_rad=tilt), mm_per_px=0.025, frame_cols=256)
+    assert level.table["x_m"].iloc[0] == pytest.approx(-1 * 25e-6)
+    assert tilted.table["x_m"].iloc[0] == pytest.approx(0.0, abs=1e-12)
