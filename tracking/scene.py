@@ -101,9 +101,11 @@ def estimate_background(frames: np.ndarray) -> Background:
 
     A granule is dark on a bright background and moves, so at every pixel the brightest samples
     show the empty scene. The model is, per pixel, the mean of the gain-corrected samples that lie
-    within a noise band below that pixel's maximum. It therefore survives a granule that sticks
-    to the wall for most of the recording: one granule-free sample (the granule came from above)
-    is enough.
+    within a noise band around that pixel's brightest sample (or its second-brightest, where the
+    brightest stands out above it and above the local backlight: the granule's specular core,
+    brighter than the backlight, passing). It therefore survives a granule that sticks to the
+    wall for most of the recording: one granule-free sample (the granule came from above) is
+    enough.
 
     Parameters
     ----------
@@ -127,10 +129,18 @@ def estimate_background(frames: np.ndarray) -> Background:
     stack /= gains[:, None, None].astype(np.float32)
     top = stack.max(axis=0)
     noise = _temporal_noise(stack)
-    # Samples within 4 sigma (and 2 % of the level, for shot noise at bright pixels) of the
-    # maximum are empty-scene samples; darker ones are covered by the granule or its shadow.
     band = np.maximum(4.0 * noise, 0.02 * top)
-    keep = stack >= (top - band)[None]
+    if stack.shape[0] >= 3:
+        # A granule's specular core is brighter than the backlight: where one sample stands
+        # out above both the pixel's next-brightest sample and the local backlight (the
+        # median of 32 x 32 px blocks), that sample is core light and the next one is the scene.
+        second = np.partition(stack, -2, axis=0)[-2]
+        lit = (top > 1.1 * _block_median(top, 32)) & (top - second > band)
+        top = np.where(lit, second, top)
+    # Samples within 4 sigma (and 2 % of the level, for shot noise at bright pixels) of the
+    # reference are empty-scene samples; darker ones are covered by the granule or its shadow,
+    # brighter ones lit by its core.
+    keep = (stack >= (top - band)[None]) & (stack <= (top + band)[None])
     count = keep.sum(axis=0, dtype=np.float32)
     np.multiply(stack, keep, out=stack)
     image = stack.sum(axis=0) / np.maximum(count, 1.0)
@@ -154,6 +164,15 @@ def _fill_never_uncovered(image: np.ndarray, *, min_area_px: int = 50) -> np.nda
     mask = np.isin(labels, islands).astype(np.uint8)
     mask = cv2.dilate(mask, np.ones((5, 5), np.uint8))
     return cv2.inpaint(image, mask, 5, cv2.INPAINT_TELEA)
+
+
+def _block_median(image: np.ndarray, block: int) -> np.ndarray:
+    """Median of each ``block`` x ``block`` tile, interpolated back to the image's size."""
+    rows, cols = image.shape
+    nr, nc = max(rows // block, 1), max(cols // block, 1)
+    tiles = image[: nr * block, : nc * block].reshape(nr, block, nc, block)
+    medians = np.median(tiles.transpose(0, 2, 1, 3).reshape(nr, nc, -1), axis=2).astype(np.float32)
+    return cv2.resize(medians, (cols, rows), interpolation=cv2.INTER_LINEAR)
 
 
 def _temporal_noise(stack: np.ndarray) -> float:

@@ -80,7 +80,7 @@ class TrackSettings:
         The loop stops after this many consecutive frames without a granule (left the view).
     """
 
-    n_rays: int = 64
+    n_rays: int = 96
     edge_search_px: float = 7.0
     background_frames: int = 12
     min_partial_arc: float = 0.5
@@ -149,6 +149,11 @@ class TrackMeta:
     n_frames: int
     n_decoded: int
     elapsed_s: float
+
+
+#: A fit from at least this fraction of the rays saw the whole outline: it teaches the shape
+#: template (before the impact) and needs none.
+_WHOLE_ARC = 0.9
 
 
 class _ShapeTemplate:
@@ -255,8 +260,12 @@ class _Loop:
         norm = self.normalised(frame, r0, r1, c0, c1)
         excl = self.exclusion_rad(rad)
         fit = fit_granule(norm, (float(r0), float(c0)), (row, col), rad, self.grid,
-                          max_row_px=surface - margin, excluded_half_angle_rad=excl,
-                          shape_px=self.shape.template())
+                          max_row_px=surface - margin, excluded_half_angle_rad=excl)
+        template = self.shape.template()
+        if fit is not None and template is not None and fit.arc_fraction < _WHOLE_ARC:
+            # Part of the outline only: place the granule's own shape, not a circle.
+            fit = fit_granule(norm, (float(r0), float(c0)), (row, col), rad, self.grid,
+                              max_row_px=surface - margin, excluded_half_angle_rad=excl, shape_px=template)
         if retry and fit is not None and math.hypot(fit.row_px - row, fit.col_px - col) > 0.5 * s.edge_search_px:
             # The prediction was poor: a new region of interest and rays from the first fit.
             return self.fit(frame, (fit.row_px, fit.col_px, fit.radius_px), retry=False)
@@ -445,7 +454,7 @@ def _analyse_frame(loop: _Loop, i: int, frame: np.ndarray) -> tuple[tuple, bool]
         return (i, nan, nan, nan, nan, nan, nan, nan, 0, nan, nan, nan, False, False, False, "lost"), stop
     loop.lost_run = 0
     loop.history.append((i, fit.row_px, fit.col_px, fit.radius_px))
-    if not loop.impacted and fit.arc_fraction >= 0.9:
+    if not loop.impacted and fit.arc_fraction >= _WHOLE_ARC:
         loop.shape.add(fit.ray_residuals_px)
     lines = loop.lines
     lowest = fit.row_px + fit.radius_px
@@ -525,7 +534,7 @@ def _meta(track: pd.DataFrame, lines: SceneLines, dry: bool, n: int, loop: _Loop
         rupture = find_rupture(sub["frame"].to_numpy(), sub["t_s"].to_numpy(), sub["neck_px"].to_numpy(),
                                sub["bridge"].to_numpy(), faded)
     # Free fall: before the impact, the whole outline seen (the radius is refined only then).
-    whole = track["n_edge_points"] >= 0.9 * loop.settings.n_rays
+    whole = track["n_edge_points"] >= _WHOLE_ARC * loop.settings.n_rays
     free = track[(track["quality"] == "ok") & whole & (track["frame"] < loop.impact_frame)]
     if len(free) >= 2:
         radius = float(free["radius_px"].mean())
