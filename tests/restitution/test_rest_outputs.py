@@ -10,7 +10,13 @@ import pytest
 
 from restitution.errors import ProcessError
 from restitution.executor import open_executor, run_tasks
-from restitution.outputs import atomic_write, input_key, load_cached_row, store_cached_row
+from restitution.outputs import (
+    atomic_write,
+    input_key,
+    load_cached_row,
+    store_cached_row,
+    write_text,
+)
 
 
 def test_atomic_write_leaves_no_partial_file(tmp_path: Path) -> None:
@@ -70,3 +76,13 @@ def test_bad_executor_settings_are_clear() -> None:
     with pytest.raises(ProcessError, match="--jobs must be at least 1"):
         with open_executor(jobs=0):
             pass
+
+
+def test_atomic_write_gives_ordinary_file_permissions(tmp_path: Path) -> None:
+    # results are shared between lab members and served as HTML: not the 0600 of a temp file
+    mask = os.umask(0o022)
+    try:
+        target = write_text(tmp_path / "report.html", "<html></html>")
+    finally:
+        os.umask(mask)
+    assert target.stat().st_mode & 0o777 == 0o644
