@@ -134,9 +134,11 @@ def estimate_background(frames: np.ndarray) -> Background:
         # A granule's specular core is brighter than the backlight: where one sample stands
         # out above both the pixel's next-brightest sample and the local backlight (the
         # median of 32 x 32 px blocks), that sample is core light and the next one is the scene.
-        second = np.partition(stack, -2, axis=0)[-2]
-        lit = (top > 1.1 * _block_median(top, 32)) & (top - second > band)
-        top = np.where(lit, second, top)
+        bright = np.nonzero(top > 1.1 * _block_median(top, 32))
+        if bright[0].size:
+            second = np.partition(stack[:, bright[0], bright[1]], -2, axis=0)[-2]
+            lit = top[bright] - second > band[bright]
+            top[bright[0][lit], bright[1][lit]] = second[lit]
     # Samples within 4 sigma (and 2 % of the level, for shot noise at bright pixels) of the
     # reference are empty-scene samples; darker ones are covered by the granule or its shadow,
     # brighter ones lit by its core.
