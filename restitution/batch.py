@@ -246,6 +246,21 @@ def _write_tables(out: Path, drops: pd.DataFrame) -> None:
     write_table(out / "drops.parquet", drops.astype({"error": str, "status": str}))
 
 
+def _check_writable(out: Path) -> None:
+    """Create the output folder and make sure files can be written in it, before any tracking."""
+    import tempfile
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ProcessError(f"cannot create the output folder {out}: {exc.strerror or exc}") from exc
+    try:
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise ProcessError(f"cannot write into the output folder {out}: {exc.strerror or exc}") from exc
+
+
 def process_recordings(
     paths: Sequence[Path | str],
     out_dir: Path | str,
@@ -284,10 +299,7 @@ def process_recordings(
     from tracking.io import find_recordings
 
     out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ProcessError(f"cannot create the output folder {out}: {exc}") from exc
+    _check_writable(out)
     recordings = [Path(p) for p in find_recordings([Path(p) for p in paths])]
     if not recordings:
         raise ProcessError(f"no recordings found in {', '.join(map(str, paths))}")
