@@ -205,7 +205,8 @@ def read_drops(run_dir: Path) -> pd.DataFrame:
     Raises
     ------
     StatsError
-        File missing, unreadable, or lacking the columns the statistics need.
+        File missing, unreadable, lacking the columns the statistics need, or without a
+        single drop of status "ok".
     """
     path = Path(run_dir) / "drops.csv"
     if not path.is_file():
@@ -218,7 +219,19 @@ def read_drops(run_dir: Path) -> pd.DataFrame:
     if missing:
         raise StatsError(f"{path} lacks the columns {missing}: is it a drops table of `wetimpact process`?")
     drops["stuck"] = drops["stuck"].astype(str).str.lower().isin(["true", "1", "1.0"])
+    if not (drops["status"].astype(str) == "ok").any():
+        raise StatsError(f"{path}: {no_good_drops(drops)}; nothing to summarise")
     return drops
+
+
+def no_good_drops(drops: pd.DataFrame) -> str:
+    """Why a drops table has no drop to summarise: its size and the first failure's reason."""
+    if drops.empty:
+        return "the table holds no drops"
+    first = drops.iloc[0]
+    reason = first["error"] if "error" in drops.columns and isinstance(first["error"], str) else "no reason given"
+    return (f"no drop has status 'ok' ({len(drops)} of {len(drops)} failed; first "
+            f"{first['video']}: {reason})")
 
 
 def write_stats(run_dir: Path, *, group_by: Sequence[str] | None = None, figures: bool = True) -> StatsRun:

@@ -57,6 +57,9 @@ def run(ctx: click.Context, paths: tuple[Path, ...], out_dir: Path, fps: float |
         drops_file = out_dir / "drops.csv"
         if not (drops_file.is_file() and drops_file.stat().st_mtime >= started):
             raise
+        if not _any_drop_ok(drops_file):
+            raise click.ClickException(f"no recording could be processed, so stats, compare and "
+                                       f"report were not run: {exc.format_message()}") from exc
         failed_recordings = exc
         click.echo(f"warning: {exc.format_message()}", err=True)
     click.echo("== stats")
@@ -68,3 +71,10 @@ def run(ctx: click.Context, paths: tuple[Path, ...], out_dir: Path, fps: float |
     ctx.invoke(report, run_dir=out_dir)
     if failed_recordings is not None:
         raise click.ClickException(f"finished, but {failed_recordings.format_message()}")
+
+
+def _any_drop_ok(drops_file: Path) -> bool:
+    """Whether the drops table just written holds at least one drop of status "ok"."""
+    import pandas as pd
+
+    return bool((pd.read_csv(drops_file, usecols=["status"])["status"].astype(str) == "ok").any())

@@ -73,3 +73,37 @@ def test_output_folder_that_cannot_be_written_fails_before_any_tracking(
     outcome = _invoke("process", good_recording, "--out", unwritable, "--no-progress")
     _assert_clean_error(outcome, "cannot write into the output folder /proc/self")
     assert tracked == []  # before the fix every recording was tracked, then drops.csv failed
+
+
+@pytest.fixture()
+def all_failed(tmp_path: Path) -> Path:
+    """A results folder whose only recording (a zero-byte .avi) failed."""
+    folder = tmp_path / "zero"
+    folder.mkdir()
+    (folder / "drop.avi").write_bytes(b"")
+    (folder / "drop.json").write_text('{"fps": 4000, "layer_thickness_mm": 0.2}')
+    out = tmp_path / "results"
+    outcome = _invoke("process", folder, "--out", out, "--no-progress")
+    _assert_clean_error(outcome, "drop.avi: file is empty")
+    return out
+
+
+@pytest.mark.parametrize("command", ["stats", "compare"])
+def test_stats_and_compare_of_only_failed_drops_say_so_and_why(all_failed: Path, command: str) -> None:
+    outcome = _invoke(command, all_failed, *(["--no-progress"] if command == "compare" else []))
+    _assert_clean_error(outcome, str(all_failed / "drops.csv"), "no drop has status 'ok'",
+                        "drop.avi: file is empty")
+    assert not (all_failed / "stats.csv").exists()  # was: a stats.csv of NaNs and exit 0
+
+
+def test_run_with_only_failed_recordings_stops_after_process_with_the_reason(tmp_path: Path) -> None:
+    folder = tmp_path / "recordings"
+    folder.mkdir()
+    (folder / "drop.avi").write_text("hello, I am a text file\n")
+    (folder / "drop.json").write_text('{"fps": 4000}')
+    out = tmp_path / "results"
+    outcome = _invoke("run", folder, "--out", out, "--no-progress")
+    _assert_clean_error(outcome, "no recording could be processed", "drop.avi: not an AVI file")
+    assert outcome.output.rstrip().endswith("(wrong extension?)")  # the reason is the last word
+    assert not (out / "stats.csv").exists() and not (out / "report.html").exists()
+    assert pd.read_csv(out / "drops.csv")["status"].tolist() == ["error"]
