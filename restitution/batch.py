@@ -268,7 +268,7 @@ def process_recordings(
     *,
     jobs: int = 1,
     scheduler: str | None = None,
-    progress: bool = False,
+    progress: bool | None = False,
 ) -> BatchResult:
     """Process recordings (or folders of them) into DIR; see docs/restitution.md for the outputs.
 
@@ -284,8 +284,8 @@ def process_recordings(
         Local worker processes.
     scheduler : str, optional
         dask.distributed scheduler address; the same tasks then run on that cluster.
-    progress : bool
-        Show a progress bar.
+    progress : bool or None
+        Show a progress bar; None: only when stderr is a terminal.
 
     Returns
     -------

@@ -77,7 +77,7 @@ def run_tasks(
     arguments: Sequence[tuple[Any, ...]],
     *,
     executor: Executor,
-    progress: bool = False,
+    progress: bool | None = False,
     description: str = "recordings",
 ) -> Iterator[tuple[int, Any]]:
     """Run ``func(*args)`` for every ``args`` in ``arguments`` and yield results as they finish.
@@ -91,8 +91,8 @@ def run_tasks(
         Positional arguments of each call.
     executor : concurrent.futures.Executor
         From :func:`open_executor`.
-    progress : bool
-        Show a tqdm progress bar on stderr.
+    progress : bool or None
+        Show a tqdm progress bar on stderr; None: only when stderr is a terminal.
     description : str
         Label of the progress bar.
 
@@ -102,7 +102,7 @@ def run_tasks(
         Index into ``arguments`` and the call's return value, in completion order.
     """
     futures = {executor.submit(func, *args): i for i, args in enumerate(arguments)}
-    with tqdm(total=len(futures), desc=description, unit="rec", disable=not progress) as bar:
+    with tqdm(total=len(futures), desc=description, unit="rec", disable=None if progress is None else not progress) as bar:
         for future in as_completed(futures):
             bar.update(1)
             yield futures[future], future.result()

@@ -34,11 +34,11 @@ DEFAULT_DROP_FIGURES = 2
               show_default=True,
               help="Drops per condition drawn as measured x(t), v(x) over the simulated ones.")
 @click.option("--no-figures", is_flag=True, help="Write compare.csv / compare.json only.")
-@click.option("--progress/--no-progress", default=True, show_default=True,
-              help="Show progress bars.")
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bars on stderr (default: only when stderr is a terminal).")
 def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tuple[str, ...],
             fit_out: Path | None, curve_points: int, drop_figures: int, no_figures: bool,
-            progress: bool) -> None:
+            progress: bool | None) -> None:
     """Simulate every measured condition of DIR and put measured and simulated side by side.
 
     DIR is a results folder of `wetimpact process` and `wetimpact stats`. For each condition
@@ -89,10 +89,10 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
     click.echo(f"compare table: {csv_path}")
 
 
-def _bar(total: int | None, desc: str, enabled: bool):
+def _bar(total: int | None, desc: str, enabled: bool | None):
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, disable=not enabled, leave=False)
+    return tqdm(total=total, desc=desc, disable=None if enabled is None else not enabled, leave=False)
 
 
 def _rms(values) -> float:
@@ -102,7 +102,7 @@ def _rms(values) -> float:
     return float(np.sqrt(np.nanmean(values**2))) if np.isfinite(values).any() else float("nan")
 
 
-def _fit(measured, columns, settings, names, fit_path: Path, progress: bool):
+def _fit(measured, columns, settings, names, fit_path: Path, progress: bool | None):
     from restitution.model_fit import fit_model, write_fitted_params
 
     with _bar(None, f"fit {', '.join(names)}", progress) as bar:
@@ -122,7 +122,7 @@ def _fit_summary(fit, fit_path: Path) -> str:
 
 
 def _write_figures(run_dir: Path, table, drops, settings, curve_points: int, drop_figures: int,
-                   progress: bool) -> list[Path]:
+                   progress: bool | None) -> list[Path]:
     from restitution import compare_plots
     from restitution.compare import CURVE_GROUP_COLUMNS, layer_sweeps
     from restitution.outputs import write_table
@@ -161,7 +161,7 @@ def _bridge_figure(table, settings, path: Path) -> Path:
 
 
 def _drop_overlays(run_dir: Path, table, drops, settings, per_condition: int,
-                   progress: bool) -> list[Path]:
+                   progress: bool | None) -> list[Path]:
     """Measured x(t), v(x) over the simulation of the drop's own impact speed."""
     import pandas as pd
 

@@ -30,10 +30,11 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float | None) -
               help="Run the same tasks on a dask.distributed scheduler (e.g. tcp://host:8786) "
                    "instead of local processes; needs the 'dask' extra and a shared file system.")
 @click.option("--no-figures", is_flag=True, help="Skip the per-drop v(x) and overlay PNGs.")
-@click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar.")
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bars on stderr (default: only when stderr is a terminal).")
 def process(paths: tuple[Path, ...], out_dir: Path, fps: float | None, mm_per_px: float | None,
             diameter_mm: float | None, jobs: int, scheduler: str | None, no_figures: bool,
-            progress: bool) -> None:
+            progress: bool | None) -> None:
     """Track every recording in PATH... and fit its impact: e_n, v, v_R per drop.
 
     PATH is a recording (AVI/MP4/MOV/MKV, TIFF stack, Photron .mraw, Phantom .cine) or a

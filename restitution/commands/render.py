@@ -74,14 +74,14 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float
               help="Seed of the batch; the same seed renders the same recordings.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Drops rendered in parallel (local processes); the files do not depend on it.")
-@click.option("--progress/--no-progress", default=True, show_default=True,
-              help="Show a progress bar.")
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bars on stderr (default: only when stderr is a terminal).")
 def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
            surface_tension_mn_m: float, velocity: float, rupture_height_mm: float,
            alpha_d: float, fmt: str, bit_depth: str, fps: float, mm_per_px: float, rows: int,
            cols: int, exposure_us: float, approach_frames: int, pinch_off: bool, scatter: bool,
            velocity_sd: float, layer_sd_um: float, alpha_d_rel_sd: float, rupture_rel_sd: float,
-           seed: int, jobs: int, progress: bool) -> None:
+           seed: int, jobs: int, progress: bool | None) -> None:
     """Render synthetic backlit high-speed recordings of one impact condition into DIR.
 
     Each drop is simulated with the paper's force balance (`wetimpact simulate`), with its
@@ -119,7 +119,8 @@ def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
     if fmt == "avi" and camera.bit_depth != 8:
         raise click.BadParameter("an MJPEG AVI holds 8-bit frames: use --format tiff or mraw "
                                  "with --bit-depth 12", param_hint="--bit-depth")
-    with tqdm(total=drops, unit="drop", desc="render", disable=not progress) as bar:
+    with tqdm(total=drops, unit="drop", desc="render",
+              disable=None if progress is None else not progress) as bar:
         try:
             paths = render_batch(params, drops, out_dir, spread, camera, fmt=fmt, seed=seed,
                                  progress=bar.update, jobs=jobs)

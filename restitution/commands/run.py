@@ -30,11 +30,12 @@ from restitution.commands.stats import stats
               help="Fit this open model parameter in compare (repeatable; see `wetimpact compare`).")
 @click.option("--drop-figures", type=click.IntRange(min=0), default=DEFAULT_DROP_FIGURES,
               show_default=True, help="Drops per condition drawn over their simulation.")
-@click.option("--progress/--no-progress", default=True, show_default=True, help="Show progress bars.")
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bars on stderr (default: only when stderr is a terminal).")
 @click.pass_context
 def run(ctx: click.Context, paths: tuple[Path, ...], out_dir: Path, fps: float | None,
         mm_per_px: float | None, diameter_mm: float | None, jobs: int, params_file: Path | None,
-        fit_names: tuple[str, ...], drop_figures: int, progress: bool) -> None:
+        fit_names: tuple[str, ...], drop_figures: int, progress: bool | None) -> None:
     """The whole story in one command: process, stats, compare, report.
 
     Tracks and fits every recording in PATH... (`wetimpact process`), summarises the drops
