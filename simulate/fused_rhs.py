@@ -40,12 +40,25 @@ def _contact(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight:
     liquid = active & {"buoyancy", "drag"}
     if liquid:  # wet contact: the film's buoyancy and drag act on as well
         film = _film(setup, segment, liquid | (active & {"gravity"}), weight, inv_m)
+        buoy, drag = _film_constants(setup, liquid)
+        r = setup.radius_m
+        two_r, three_r, x0 = 2.0 * r, 3.0 * r, setup.origin_m(segment)
+        drag_k, drag_a, drag_b = drag
+        weight_m, buoy_m, drag_m = weight * inv_m, buoy * inv_m, drag_k * inv_m
 
         def wet(y: float, v: float) -> float:
             if y <= 0.0:
                 return film(y, v)
+            # film(y, v) inlined (buoyancy and drag of the immersed granule, x > 0)
+            x = x0 + y
+            hc = x if x < two_r else two_r
+            ha = x if x < r else r
+            speed = abs(v)
             q = y**0.25
-            return film(y, v) - (k * y * q + c * v) * q
+            return (weight_m - buoy_m * hc * hc * (three_r - hc)
+                    - drag_m * ha * (two_r - ha) * (drag_a + drag_b * math.sqrt(speed)
+                                                    + 0.4 * speed) * v
+                    - (k * y * q + c * v) * q)
 
         return wet
     gravity_accel = weight * inv_m
@@ -84,23 +97,37 @@ def _bridge(setup: ImpactSetup, active: set[str], weight: float, inv_m: float) -
     return acc
 
 
+def _film_constants(setup: ImpactSetup,
+                    active: set[str]) -> tuple[float, tuple[float, float, float]]:
+    """Buoyancy constant ρ_l g π/3 (N/m^3) and the drag constants (k, a, b) of the film.
+
+    Buoyancy = buoy h^2 (3R - h) for the immersed cap of height h; drag =
+    k h_a (2R - h_a) (a + b sqrt|v| + 0.4 |v|) v, h_a the wetted height up to R
+    (Kaskas c_D on the wetted cross-section; 0 when the force is not active).
+    """
+    p = setup.params
+    liq, r = p.liquid, setup.radius_m
+    d = 2.0 * r
+    buoy = liq.density_kg_m3 * p.gravity_m_s2 * math.pi / 3.0 if "buoyancy" in active else 0.0
+    drag_k = (math.pi / 8.0) * liq.density_kg_m3 * d * d / (r * r) if "drag" in active else 0.0
+    drag_a = 24.0 * liq.viscosity_pa_s / (liq.density_kg_m3 * d)
+    drag_b = 4.0 * math.sqrt(liq.viscosity_pa_s / (liq.density_kg_m3 * d))
+    return buoy, (drag_k, drag_a, drag_b)
+
+
 def _film(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight: float,
           inv_m: float) -> Acceleration:
     p = setup.params
     liq = p.liquid
-    r, g = setup.radius_m, p.gravity_m_s2
+    r = setup.radius_m
     origin = setup.origin_m(segment)
     two_r = 2.0 * r
     theta = liq.advancing_angle_rad if segment.phase == "penetration" else liq.receding_angle_rad
     if segment.phase == "contact":
         active = active - {"surface_tension", "lubrication"}
-    buoy = liq.density_kg_m3 * g * math.pi / 3.0 if "buoyancy" in active else 0.0
+    buoy, (drag_k, drag_a, drag_b) = _film_constants(setup, active)
     tension = 2.0 * math.pi * r * liq.surface_tension_n_m if "surface_tension" in active else 0.0
     sin_t, cos_t = math.sin(theta), math.cos(theta)
-    d = two_r
-    drag_k = (math.pi / 8.0) * liq.density_kg_m3 * d * d / (r * r) if "drag" in active else 0.0
-    drag_a = 24.0 * liq.viscosity_pa_s / (liq.density_kg_m3 * d)
-    drag_b = 4.0 * math.sqrt(liq.viscosity_pa_s / (liq.density_kg_m3 * d))
     lub = 6.0 * math.pi * liq.viscosity_pa_s * r * r if "lubrication" in active else 0.0
     inv_r = 1.0 / r
 

@@ -17,13 +17,21 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 from simulate.energy import SegmentRecord
 from simulate.params import ImpactParams
-from simulate.phases import (OUTCOMES, SEGMENTS, ImpactSetup, acceleration,
+from simulate.phases import (OUTCOMES, SEGMENTS, ImpactSetup, SegmentSpec, acceleration,
                              build_setup, exit_events)
 from simulate.results import STATUS_MESSAGES, PhaseSpan, SimulationResult
 from simulate.stepper import SegmentRun, integrate_segment
+
+
+#: a step approaching the wall through the lubricating film closes at most this part of the gap
+LUBRICATED_APPROACH_FRACTION = 0.5
+#: the first step of a smooth segment is at most this many times the time to cross its
+#: length scale (the stepper's estimate usually picks less)
+FIRST_STEP_CROSSINGS = 2.0
 
 
 def simulate_impact(params: ImpactParams) -> SimulationResult:
@@ -69,11 +77,13 @@ def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
             records.append(SegmentRecord(spec, origin, SegmentRun(
                 t_end=t, y_end=y, v_end=v, event="no_escape", status="event")))
             return records, "stuck", ""
+        first, estimate = _first_step(setup, spec.phase, y, v, scale)
         run = integrate_segment(
             acceleration(setup, spec), t, y, v, events=events,
             t_stop=num.max_time_s, rtol=num.rtol, atol_y=num.rtol * scale,
-            atol_v=num.rtol * v_impact, first_step=_first_step(setup, spec.phase, y, v, scale),
-            max_steps=steps_left)
+            atol_v=num.rtol * v_impact, first_step=first,
+            max_steps=steps_left, step_bound=_step_bound(setup, spec),
+            estimate_first_step=estimate)
         records.append(SegmentRecord(spec, origin, run))
         steps_left -= run.nsteps + run.nrejected
         if run.status == "time_limit":
@@ -87,30 +97,53 @@ def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
         name, t, x, v = nxt, run.t_end, origin + run.y_end, run.v_end
 
 
-def _first_step(setup: ImpactSetup, phase: str, y: float, v: float, scale: float) -> float:
-    """Initial step of a segment (s).
+def _step_bound(setup: ImpactSetup, spec: SegmentSpec) -> Callable[[float, float], float] | None:
+    """Largest step (s) as a function of the state, or None for no bound.
+
+    Approaching the wall with lubrication (local y = -gap, v > 0), a step may close at
+    most LUBRICATED_APPROACH_FRACTION of the gap: no stage gets near the 1/gap singularity,
+    and the controller does not grow the step into it and reject (as the shrinking gap
+    otherwise makes it do every few steps).
+    """
+    if spec.phase != "penetration" or "lubrication" not in spec.forces \
+            or not setup.enabled("lubrication"):
+        return None
+    frac = LUBRICATED_APPROACH_FRACTION
+
+    def bound(y: float, v: float) -> float:
+        return frac * -y / v if v > 0.0 else math.inf
+
+    return bound
+
+
+def _first_step(setup: ImpactSetup, phase: str, y: float, v: float,
+                scale: float) -> tuple[float, bool]:
+    """Initial step of a segment (s), and whether the stepper may estimate a smaller one.
 
     At first wall contact the Tsuji term makes v(t) = v0 - K t^1.25 + ..., which no
     polynomial step represents and whose error the embedded estimate misjudges on a step
     starting at t = 0: that step must be small enough that its true error,
-    ~ α_d (h/T)^1.25 v0 (T = overlap scale / v0), is below rtol. Elsewhere a tenth of the
-    time to cross the segment's length scale, which the controller adapts in a few steps;
-    at first touch of the film the surface tension's sqrt(x) start is treated like the
-    contact's.
+    ~ α_d (h/T)^1.25 v0 (T = overlap scale / v0), is below rtol. At first touch of the
+    film the surface tension's sqrt(x) start is treated alike. Elsewhere the right-hand
+    side is smooth at the start and the stepper estimates the step from it
+    (:func:`simulate.stepper.integrate_segment`, ``estimate_first_step``), at most
+    FIRST_STEP_CROSSINGS times the time to cross the segment's length scale: a short
+    segment (below the cut-off) is then crossed in one step.
     """
     speed = max(abs(v), setup.rest_speed_m_s, 1e-12)
     rtol = setup.params.numerics.rtol
     if phase == "contact":
         singular = (rtol / max(setup.damping_alpha, 1e-3)) ** 0.8
-        return 0.1 * min(singular, 1e-2) * scale / speed
-    usual = 0.1 * max(abs(y), scale) / speed
+        return 0.1 * min(singular, 1e-2) * scale / speed, False
+    usual = FIRST_STEP_CROSSINGS * max(abs(y), scale) / speed
     if phase == "penetration" and y == -setup.layer_m and setup.enabled("surface_tension"):
         # F_t ~ 2 π R γ sqrt(2 x / R) at first touch: Δv error ~ (F/m) h (v h / R)^0.5
         p = setup.params
         force = 2.0 * math.pi * setup.radius_m * max(p.liquid.surface_tension_n_m, 1e-12)
         accel = force / setup.mass_kg * math.sqrt(2.0 * speed / setup.radius_m)
-        return min(usual, 0.1 * (rtol * speed / accel) ** (2.0 / 3.0))
-    return usual
+        return min(0.1 * max(abs(y), scale) / speed,
+                   0.1 * (rtol * speed / accel) ** (2.0 / 3.0)), False
+    return usual, True
 
 
 def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,

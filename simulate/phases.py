@@ -312,7 +312,13 @@ def _no_escape_event(setup: ImpactSetup, segment: SegmentSpec) -> Event:
 
 
 def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
-    """The segment's exit events as :class:`simulate.stepper.Event` in local coordinates."""
+    """The segment's exit events as :class:`simulate.stepper.Event` in local coordinates.
+
+    ``smooth`` events (cut-off gap, wall contact, bridge attraction limit, rupture) lie
+    where the segment's own right-hand side is smooth: the step that crosses them is kept
+    and the end state read from its dense output. The others (film surface, end of
+    contact, film closing over the top) are reached by re-taking the step up to them.
+    """
     h_s, h_r = setup.layer_m, setup.cutoff_m
     v_rest = setup.rest_speed_m_s
     ratio = setup.damping_n_s_m1_25 / setup.stiffness_n_m1_5
@@ -321,9 +327,9 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
     for name, _ in segment.exits:
         if name == "cutoff":
             direction = 1 if segment.phase == "penetration" else -1
-            events.append(Event(name, lambda y, v: y + h_r, direction))
+            events.append(Event(name, lambda y, v: y + h_r, direction, smooth=True))
         elif name == "wall_contact":
-            events.append(Event(name, lambda y, v: y, 1))
+            events.append(Event(name, lambda y, v: y, 1, smooth=True))
         elif name == "release" and rule == "force_zero":
             # F_c = -x_c^0.25 (k x_c^1.25 + c v): zero when k x_c^1.25 + c v = 0
             events.append(Event(name, lambda y, v: y * abs(y) ** 0.25 + ratio * v, -1))
@@ -335,7 +341,7 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
             events.append(Event(name, lambda y, v: abs(v) - v_rest, -1))
         elif name == "rupture":
             s_rup = setup.rupture_height_m
-            events.append(Event(name, lambda y, v: y + s_rup, -1))
+            events.append(Event(name, lambda y, v: y + s_rup, -1, smooth=True))
         elif name == "immersed":
             # the film closes over the granule's top (x = 2R): F_t's sqrt(2R - x) kink;
             # the segment restarts there so that no step straddles it
@@ -346,7 +352,7 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
             events.append(_no_escape_event(setup, segment))
         elif name == "attraction_lost":
             s_lim = setup.attraction_limit_m
-            events.append(Event(name, lambda y, v: y + s_lim, -1))
+            events.append(Event(name, lambda y, v: y + s_lim, -1, smooth=True))
         elif name == "apex":  # the upward motion ends (v: - -> +)
             events.append(Event(name, lambda y, v: v, 1))
         elif name == "reversal":  # the downward motion ends (v: + -> -)

@@ -4,9 +4,10 @@ Why not :func:`scipy.integrate.solve_ivp`: the state has two components, so NumP
 per-call overhead dominates there; this stepper works on plain floats (about 10x less work
 per step) and is otherwise the same method: the tableau, the embedded error estimate and
 the quartic dense output of scipy's ``RK45`` (Dormand & Prince 1980; Shampine 1986), error
-control in the weighted RMS norm with ``atol + rtol |y|`` per component, and events located
-on the dense output by Brent's method. Terminal events only: a segment ends at the first
-event, and the driver (:mod:`simulate.integrate`) starts the next one.
+control in the weighted RMS norm with ``atol + rtol |y|`` per component, the starting step
+of Hairer, Nørsett & Wanner, and events located on the dense output by the Illinois method.
+Terminal events only: a segment ends at the first event, and the driver
+(:mod:`simulate.integrate`) starts the next one.
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ P_MATRIX = np.array(P)
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 
 Acceleration = Callable[[float, float], float]
+#: dense-output coefficients of one step and component (σ^1..σ^4)
+Quartic = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -57,11 +60,16 @@ class Event:
         g(y, v) -> float, continuous in the segment.
     direction : int
         -1: fires when g falls through zero, +1: when it rises, 0: either.
+    smooth : bool
+        The segment's right-hand side is smooth across the event: the step that crosses
+        it is kept and the end state read from its dense output. False (default): the
+        right-hand side has a kink there, and the step is re-taken up to the event.
     """
 
     name: str
     func: Callable[[float, float], float]
     direction: int
+    smooth: bool = False
 
 
 @dataclass
@@ -112,7 +120,9 @@ def _dense(y0: float, h: float, q: tuple[float, float, float, float], sigma: flo
 
 def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
                       events: Sequence[Event], t_stop: float, rtol: float, atol_y: float,
-                      atol_v: float, first_step: float, max_steps: int) -> SegmentRun:
+                      atol_v: float, first_step: float, max_steps: int,
+                      step_bound: Callable[[float, float], float] | None = None,
+                      estimate_first_step: bool = False) -> SegmentRun:
     """Integrate y' = v, v' = acc(y, v) from t0 until the first event, t_stop or max_steps.
 
     Parameters
@@ -130,9 +140,14 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
     atol_y, atol_v : float
         Absolute tolerances of position (m) and velocity (m/s).
     first_step : float
-        Initial step size (s).
+        Initial step size (s); with ``estimate_first_step`` its upper bound.
     max_steps : int
         Bound on accepted + rejected steps.
+    step_bound : callable, optional
+        bound(y, v) -> largest step (s) from the state, applied before every step.
+    estimate_first_step : bool
+        Estimate the initial step from the right-hand side at the start (one more
+        evaluation; :func:`_initial_step`), at most ``first_step``.
 
     Returns
     -------
@@ -143,9 +158,16 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
     a1 = acc(y, v)
     run.nfev = 1
     g_old = [ev.func(y, v) for ev in events]
+    if estimate_first_step:
+        first_step = _initial_step(acc, y, v, a1, rtol, atol_y, atol_v, first_step)
+        run.nfev += 1
     h = min(first_step, t_stop - t0)
     rejected_last = False
     h_prev, err_prev = 0.0, 1e-4
+    # the hot loop: the per-step bookkeeping bound to locals
+    store_t, store_h, store_y, store_v, store_ky, store_kv = (
+        run.t_start.append, run.h.append, run.y0.append, run.v0.append, run.ky.append,
+        run.kv.append)
     while True:
         if run.nsteps + run.nrejected >= max_steps:
             run.status = "step_limit"
@@ -157,6 +179,8 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
             run.status = "failed"
             break
         h = min(h, t_stop - t)
+        if step_bound is not None:
+            h = min(h, step_bound(y, v))
         y_new, v_new, a7, err_y, err_v, ky, kv = _dp_step(acc, y, v, a1, h)
         run.nfev += 6
         sc_y = atol_y + rtol * max(abs(y), abs(y_new))
@@ -176,9 +200,12 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
         t_new = t + h
         hit = _first_event(events, g_old, y, v, h, ky, kv, y_new, v_new)
         if hit is not None:
-            index, sigma, g_old_event = hit
+            index, sigma, g_old_event, (qy, qv) = hit
             ev = events[index]
-            if sigma < 1.0:
+            if ev.smooth and sigma < 1.0:
+                sigma_end = sigma
+                y_new, v_new = _dense(y, h, qy, sigma), _dense(v, h, qv, sigma)
+            elif sigma < 1.0:
                 # re-take the step up to the event, so that no stage straddles a kink of the
                 # right-hand side there (film surface, end of contact); if the re-taken step
                 # stops short of the event, stretch it by the secant once more
@@ -193,8 +220,8 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
                     sigma += (1.0 - sigma) * g_end / (g_end - g_full)
                 sigma_end = 1.0
                 if _crossed(g_old_event, g_end, ev.direction) and g_end != 0.0:
-                    sigma_end = _locate(ev, y, v, h, ky, kv)
                     qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
+                    sigma_end = _locate(ev, y, v, h, qy, qv)
                     y_new, v_new = _dense(y, h, qy, sigma_end), _dense(v, h, qv, sigma_end)
             else:
                 sigma_end = 1.0
@@ -203,14 +230,20 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
             run.event = ev.name
             run.status = "event"
             return run
-        _store(run, t, h, y, v, ky, kv)
+        store_t(t)
+        store_h(h)
+        store_y(y)
+        store_v(v)
+        store_ky(ky)
+        store_kv(kv)
         # step control: the standard factor, and Gustafsson's predictive one (as in Hairer's
         # RADAU5), whichever is smaller; the latter follows a step size that keeps
         # shrinking (the 1/gap lubrication approach) instead of growing into rejections
         err_c = max(err, 1e-10)
-        factor = min(MAX_FACTOR, SAFETY * err_c**-0.2)
+        standard = SAFETY * err_c**-0.2
+        factor = min(MAX_FACTOR, standard)
         if h_prev > 0.0:
-            factor = min(factor, SAFETY * (h / h_prev) * err_c**-0.2 * (err_prev / err_c) ** 0.2)
+            factor = min(factor, standard * (h / h_prev) * (err_prev / err_c) ** 0.2)
         factor = max(factor, MIN_FACTOR)
         h_prev, err_prev = h, max(err_c, 1e-4)
         if rejected_last:
@@ -220,6 +253,29 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
         h *= factor
     run.t_end, run.y_end, run.v_end = t, y, v
     return run
+
+
+def _initial_step(acc: Acceleration, y: float, v: float, a: float, rtol: float,
+                  atol_y: float, atol_v: float, h_max: float) -> float:
+    """Starting step (s) by Hairer, Nørsett & Wanner's rule (as scipy's RK45), <= h_max.
+
+    In the tolerance norm ||.||: a trial step h0 = 0.01 ||y|| / ||y'|| (1e-3 h_max when
+    the state is near zero in that norm, instead of scipy's absolute 1e-6 s), one more
+    evaluation there for ||y''||, and h = min(100 h0, (0.01 / max(||y'||, ||y''||))^(1/5)):
+    the step whose fifth-order error term is about 0.01 of the tolerance.
+    """
+    sc_y, sc_v = atol_y + rtol * abs(y), atol_v + rtol * abs(v)
+    d0 = math.sqrt(0.5 * ((y / sc_y) ** 2 + (v / sc_v) ** 2))
+    d1 = math.sqrt(0.5 * ((v / sc_y) ** 2 + (a / sc_v) ** 2))
+    h0 = 0.01 * d0 / d1 if d0 >= 1e-5 and d1 >= 1e-5 else 1e-3 * h_max
+    h0 = min(h0, h_max)
+    a1 = acc(y + h0 * v, v + h0 * a)
+    d2 = math.sqrt(0.5 * ((a * h0 / sc_y) ** 2 + ((a1 - a) / sc_v) ** 2)) / h0
+    if not math.isfinite(d2):
+        return h0
+    big = max(d1, d2)
+    h1 = (0.01 / big) ** 0.2 if big > 1e-15 else max(1e-3 * h_max, 1e3 * h0)
+    return min(100.0 * h0, h1, h_max)
 
 
 def _dp_step(acc: Acceleration, y: float, v: float, a1: float, h: float) -> tuple[
@@ -250,11 +306,18 @@ def _dp_step(acc: Acceleration, y: float, v: float, a1: float, h: float) -> tupl
             (k1v, k3v, k4v, k5v, k6v, a7))
 
 
-def _dense_coefficients(k: tuple[float, ...]) -> tuple[float, float, float, float]:
-    """Q = K^T P over the six non-zero stages (stage 2 has a zero row in P)."""
+def _dense_coefficients(k: tuple[float, ...]) -> Quartic:
+    """Q = K^T P over the six non-zero stages (stage 2 has a zero row in P), unrolled."""
     k1, k3, k4, k5, k6, k7 = k
-    return tuple(k1 * P[0][j] + k3 * P[1][j] + k4 * P[2][j] + k5 * P[3][j] + k6 * P[4][j]
-                 + k7 * P[5][j] for j in range(4))  # type: ignore[return-value]
+    return (k1,
+            k1 * _P01 + k3 * _P11 + k4 * _P21 + k5 * _P31 + k6 * _P41 + k7 * _P51,
+            k1 * _P02 + k3 * _P12 + k4 * _P22 + k5 * _P32 + k6 * _P42 + k7 * _P52,
+            k1 * _P03 + k3 * _P13 + k4 * _P23 + k5 * _P33 + k6 * _P43 + k7 * _P53)
+
+
+# the columns σ^2..σ^4 of P as names (σ^1 is (1, 0, 0, 0, 0, 0): q_0 = k1)
+(_P01, _P02, _P03), (_P11, _P12, _P13), (_P21, _P22, _P23), (_P31, _P32, _P33), \
+    (_P41, _P42, _P43), (_P51, _P52, _P53) = (row[1:] for row in P)
 
 
 def _store(run: SegmentRun, t: float, h: float, y: float, v: float, ky: tuple[float, ...],
@@ -276,19 +339,21 @@ def _crossed(g0: float, g1: float, direction: int) -> bool:
     return g0 * g1 <= 0.0 and g0 != 0.0
 
 
-def _locate(ev: Event, y: float, v: float, h: float, ky: tuple[float, ...],
-            kv: tuple[float, ...]) -> float:
+def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic) -> float:
     """σ in [0, 1] of the event's zero on the step's dense output.
 
     Illinois (modified regula falsi) on the bracket [0, 1]: superlinear, never leaves the
     bracket, and without the per-call overhead of scipy's brentq (events are located
     several times per impact). Stops when the bracket or the step in σ is below 1e-14.
+    ``qy``, ``qv``: the step's dense-output coefficients (:func:`_dense_coefficients`).
     """
-    qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
     func = ev.func
+    y1, y2, y3, y4 = qy
+    v1, v2, v3, v4 = qv
 
-    def g(s: float) -> float:
-        return func(_dense(y, h, qy, s), _dense(v, h, qv, s))
+    def g(s: float) -> float:  # the event on the dense output (_dense, inlined)
+        return func(y + h * s * (y1 + s * (y2 + s * (y3 + s * y4))),
+                    v + h * s * (v1 + s * (v2 + s * (v3 + s * v4))))
 
     a, b = 0.0, 1.0
     ga, gb = g(a), g(b)
@@ -311,19 +376,39 @@ def _locate(ev: Event, y: float, v: float, h: float, ky: tuple[float, ...],
 
 
 def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float, h: float,
-                 ky: tuple[float, ...], kv: tuple[float, ...], y_new: float, v_new: float) -> tuple[int, float, float] | None:
-    """Earliest event crossed in the step: (index, σ in (0, 1], g at the step start).
+                 ky: tuple[float, ...], kv: tuple[float, ...], y_new: float,
+                 v_new: float) -> tuple[int, float, float, tuple[Quartic, Quartic]] | None:
+    """Earliest event crossed in the step: (index, σ in (0, 1], g at the step start, the
+    step's dense-output coefficients of y and v).
 
     Updates ``g_old`` to the values at the step end.
     """
     best: tuple[int, float, float] | None = None
+    qy: Quartic | None = None
+    qv: Quartic | None = None
     for i, ev in enumerate(events):
         g_new = ev.func(y_new, v_new)
         g0 = g_old[i]
         g_old[i] = g_new
-        if not _crossed(g0, g_new, ev.direction):
+        direction = ev.direction  # _crossed, inlined: this runs after every step
+        if direction < 0:
+            if not g0 > 0.0 >= g_new:
+                continue
+        elif direction > 0:
+            if not g0 < 0.0 <= g_new:
+                continue
+        elif not (g0 * g_new <= 0.0 and g0 != 0.0):
             continue
-        sigma = 1.0 if g_new == 0.0 else _locate(ev, y, v, h, ky, kv)
+        if g_new == 0.0:
+            sigma = 1.0
+        else:
+            if qy is None:
+                qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
+            sigma = _locate(ev, y, v, h, qy, qv)
         if best is None or sigma < best[1]:
             best = (i, sigma, g0)
-    return best
+    if best is None:
+        return None
+    if qy is None:
+        qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
+    return (*best, (qy, qv))  # type: ignore[return-value]
