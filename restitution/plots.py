@@ -154,38 +154,79 @@ def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit:
     return atomic_write(path, write)
 
 
-def _series_label(group: str | None, key: Any) -> str | None:
-    if group is None or key is None:
+#: how a condition column is named in a legend: symbol and unit
+_LEGEND_NAMES = {"layer_thickness_mm": ("h_s", "mm"), "viscosity_mPas": ("η", "mPa s"),
+                 "surface_tension_mN_m": ("γ", "mN/m")}
+
+
+def _series_label(by: Sequence[str], key: Any) -> str | None:
+    """Legend text of one series, e.g. ``h_s = 0.2 mm, η = 20 mPa s``; ``dry wall`` for h_s = 0."""
+    if not by:
         return None
-    if isinstance(key, float) and np.isnan(key):
-        return f"{group} not given (dry)"
-    return f"{group} = {key:g}" if isinstance(key, (int, float)) else f"{group} = {key}"
+    values = dict(zip(by, key if isinstance(key, tuple) else (key,)))
+    if values.get("layer_thickness_mm") == 0:
+        return "dry wall"
+    parts = []
+    for name, value in values.items():
+        symbol, unit = _LEGEND_NAMES.get(name, (name, ""))
+        if isinstance(value, float) and np.isnan(value):
+            parts.append(f"{symbol} not given")
+        elif isinstance(value, (int, float)):
+            parts.append(f"{symbol} = {value:g} {unit}".rstrip())
+        else:
+            parts.append(f"{symbol} = {value}")
+    return ", ".join(parts)
 
 
-def _series_plot(stats: pd.DataFrame, x: str, group: str | None, xlabel: str, title: str, path: Path,
-                 *, start_at_dry: bool = False) -> Path:
-    fig = Figure(figsize=(6.0, 4.2), layout="constrained")
-    ax = fig.add_subplot()
-    groups: Sequence[tuple[Any, pd.DataFrame]] = (
-        list(stats.groupby(group, dropna=False)) if group and group in stats.columns else [(None, stats)]
+def stats_series(stats: pd.DataFrame, x: str, by: Sequence[str], *,
+                 start_at_dry: bool = False) -> list[tuple[str | None, pd.DataFrame]]:
+    """The lines of a statistics figure: one per combination of the ``by`` columns.
+
+    Parameters
+    ----------
+    stats : pandas.DataFrame
+        Output of :func:`restitution.stats.per_condition`.
+    x : str
+        Column on the x axis.
+    by : sequence of str
+        Columns held fixed along one line (those missing from ``stats`` are ignored), so a
+        line never joins conditions that differ in anything but ``x``.
+    start_at_dry : bool
+        Prepend the dry conditions (``x == 0``) to every wet line (the paper's Fig 8).
+
+    Returns
+    -------
+    list of (str or None, pandas.DataFrame)
+        Legend label and the rows of each line, sorted by ``x``; lines without a finite
+        ``x`` are left out.
+    """
+    by = [c for c in by if c in stats.columns]
+    groups: list[tuple[Any, pd.DataFrame]] = (
+        list(stats.groupby(by if len(by) > 1 else by[0], dropna=False)) if by else [(None, stats)]
     )
-    if start_at_dry and group:
-        # the paper's Fig 8: every viscosity's curve starts at the dry impact (h_s = 0)
+    if start_at_dry and by:
         dry = stats[stats[x] == 0]
         wet = [(key, part) for key, part in groups if not (part[x] == 0).all()]
         if len(dry) and wet:
             groups = [(key, pd.concat([dry, part])) for key, part in wet]
-    for key, part in groups:
-        part = part.sort_values(x)
+    return [(_series_label(by, key), part.sort_values(x)) for key, part in groups
+            if part[x].notna().any()]
+
+
+def _series_plot(stats: pd.DataFrame, x: str, by: Sequence[str], xlabel: str, title: str, path: Path,
+                 *, start_at_dry: bool = False) -> Path:
+    fig = Figure(figsize=(6.0, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    series = stats_series(stats, x, by, start_at_dry=start_at_dry)
+    for label, part in series:
         lo = (part["e_n_mean"] - part["e_n_ci_low"]).clip(lower=0)
         hi = (part["e_n_ci_high"] - part["e_n_mean"]).clip(lower=0)
-        label = _series_label(group, key)
         ax.errorbar(part[x], part["e_n_mean"], yerr=[lo, hi], fmt="o-", capsize=3, label=label)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("restitution coefficient e_n (mean, 95 % CI)")
-    ax.set_ylim(bottom=0)
+    ax.set_ylim(bottom=-0.02)  # stuck conditions (e_n = 0) stay whole markers, not half ones
     ax.set_title(title, fontsize=9)
-    if groups and groups[0][0] is not None:
+    if series and series[0][0] is not None:
         ax.legend(fontsize=7)
     return _save(fig, path)
 
@@ -214,14 +255,14 @@ def save_stats_figures(stats: pd.DataFrame, drops: pd.DataFrame, condition_colum
     written = []
     varies = {c: stats[c].nunique(dropna=True) > 1 for c in condition_columns if c in stats.columns}
     if varies.get("layer_thickness_mm"):
-        written.append(_series_plot(stats, "layer_thickness_mm", "viscosity_mPas", "layer thickness h_s (mm)",
+        written.append(_series_plot(stats, "layer_thickness_mm", ["viscosity_mPas"], "layer thickness h_s (mm)",
                                     "e_n vs layer thickness per viscosity (cf. Fig 8)", figures_dir / "en_vs_layer_thickness.png",
                                     start_at_dry=True))
     if varies.get("viscosity_mPas"):
-        written.append(_series_plot(stats, "viscosity_mPas", "layer_thickness_mm", "viscosity (mPa s)",
+        written.append(_series_plot(stats, "viscosity_mPas", ["layer_thickness_mm"], "viscosity (mPa s)",
                                     "e_n vs viscosity (cf. Fig 9)", figures_dir / "en_vs_viscosity.png"))
     if stats["v_impact_mean_m_s"].notna().any():
-        written.append(_series_plot(stats, "v_impact_mean_m_s", "layer_thickness_mm", "impact velocity v (m/s)",
+        written.append(_series_plot(stats, "v_impact_mean_m_s", ["layer_thickness_mm", "viscosity_mPas"], "impact velocity v (m/s)",
                                     "e_n vs impact velocity (cf. Fig 10)", figures_dir / "en_vs_impact_velocity.png"))
     written.append(_distribution_plot(stats, drops, figures_dir / "en_distribution.png"))
     return written
