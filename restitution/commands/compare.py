@@ -10,7 +10,7 @@ import click
 DEFAULT_DROP_FIGURES = 2
 
 
-@click.command()
+@click.command(short_help="Measured vs simulated e_n per condition -> compare.csv.")
 @click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--params", "params_file", type=click.Path(dir_okay=False, path_type=Path),
               default=None,
@@ -48,6 +48,12 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
     rupture heights, sticking), DIR/compare.json (settings, fit) and DIR/figures/compare_*.png
     (e_n vs layer thickness as in Fig 11, energy parts as in Fig 12, bridge forces as in
     Fig 13) plus per-drop overlays in DIR/figures/compare_drops/.
+
+    \b
+    Examples:
+      wetimpact compare results/
+      wetimpact compare results/ --fit cutoff_gap      # writes results/fitted_params.json
+      wetimpact compare other_results/ --params results/fitted_params.json
     """
     from restitution.compare import CompareError, CompareSettings, compare_conditions, \
         measured_conditions, read_run_tables, write_compare

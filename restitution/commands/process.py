@@ -13,17 +13,20 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float | None) -
     return value
 
 
-@click.command()
+@click.command(short_help="Track and fit every recording: e_n per drop -> drops.csv.")
 @click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder DIR (drops.csv, drops.parquet, tracks/, figures/, run.json).")
 @click.option("--fps", type=float, default=None, callback=_positive,
-              help="Camera frame rate in Hz; overrides headers and sidecars.")
+              help="Camera frame rate in Hz for every recording; overrides headers and sidecars "
+                   "[default: the sidecar, experiment.json or the camera header; an AVI/MP4's "
+                   "playback rate is never used].")
 @click.option("--mm-per-px", type=float, default=None, callback=_positive,
-              help="Image scale in mm per pixel; without it the scale comes from the sidecar "
-                   "or is calibrated from the granule diameter.")
+              help="Image scale in mm per pixel [default: the sidecar / experiment.json, else "
+                   "calibrated from the granule diameter].")
 @click.option("--diameter-mm", type=float, default=None, callback=_positive,
-              help="Granule diameter in mm, for the scale calibration (overrides sidecars).")
+              help="Granule diameter in mm, for the scale calibration; overrides sidecars "
+                   "[default: granule_diameter_mm of the sidecar / experiment.json].")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Recordings processed in parallel (local processes).")
 @click.option("--scheduler", metavar="ADDRESS", default=None,
@@ -43,6 +46,17 @@ def process(paths: tuple[Path, ...], out_dir: Path, fps: float | None, mm_per_px
     track table in DIR/tracks/ and its figures in DIR/figures/drops/. A recording that
     fails becomes a row with status "error" and the reason; the exit status is then 1.
     Re-running skips recordings whose files and settings did not change.
+
+    The frame rate and the condition (layer_thickness_mm, viscosity_mPas, ...) come from
+    a sidecar <stem>.json beside each recording or an experiment.json in its folder (see
+    docs/recordings.md); drops.csv gives e_n (dimensionless), velocities in m/s, times in
+    ms from frame 0 and heights in mm.
+
+    \b
+    Examples:
+      wetimpact process recordings/ --out results/
+      wetimpact process drop_01.avi drop_02.avi --out results/ --fps 4000 --mm-per-px 0.025
+      wetimpact process recordings/ --out results/ -j 2 --no-figures
     """
     from restitution.batch import ProcessSettings, process_recordings
     from restitution.errors import RestitutionError

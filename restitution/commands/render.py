@@ -20,7 +20,7 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float
     return value
 
 
-@click.command()
+@click.command(short_help="Synthetic recordings of one condition, with ground truth.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder DIR for drop_000.avi ..., sidecars, truth and experiment.json.")
 @click.option("-n", "--drops", type=click.IntRange(min=1), default=50, show_default=True,

@@ -7,16 +7,21 @@ from pathlib import Path
 import click
 
 
-@click.command()
+@click.command(short_help="One self-contained HTML page of a results folder.")
 @click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Where to write the page (default DIR/report.html).")
-@click.option("--title", default=None, help="Page title (default names DIR).")
+              help="Where to write the page [default: DIR/report.html].")
+@click.option("--title", default=None, help="Page title [default: 'wetimpact report: <DIR name>'].")
 def report(run_dir: Path, output: Path | None, title: str | None) -> None:
     """Write DIR/report.html: tables, figures, per-drop thumbnails, settings, versions.
 
     DIR is a results folder of `wetimpact process` / `stats` / `compare`. Every figure is
     embedded, so the page can be opened, mailed or archived on its own.
+
+    \b
+    Examples:
+      wetimpact report results/
+      wetimpact report results/ -o h200um_series.html --title "h_s = 200 um series"
     """
     from restitution.report import ReportError, write_report
 

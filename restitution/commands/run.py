@@ -13,15 +13,18 @@ from restitution.commands.report import report
 from restitution.commands.stats import stats
 
 
-@click.command()
+@click.command(short_help="process -> stats -> compare -> report in one go.")
 @click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Results folder DIR (drops.csv, stats.csv, compare.csv, report.html, ...).")
 @click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Camera frame rate in Hz; overrides headers and sidecars.")
-@click.option("--mm-per-px", type=click.FloatRange(min=0, min_open=True), default=None, help="Image scale in mm per pixel.")
+              help="Camera frame rate in Hz for every recording; overrides headers and sidecars "
+                   "[default: sidecar / experiment.json / header].")
+@click.option("--mm-per-px", type=click.FloatRange(min=0, min_open=True), default=None, help="Image scale in mm per pixel [default: sidecar, else "
+              "calibrated from the granule diameter].")
 @click.option("--diameter-mm", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Granule diameter in mm, for the scale calibration.")
+              help="Granule diameter in mm, for the scale calibration; overrides sidecars "
+                   "[default: granule_diameter_mm of the sidecar / experiment.json].")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Recordings processed in parallel (local processes).")
 @click.option("--params", "params_file", type=click.Path(dir_okay=False, path_type=Path),
@@ -45,8 +48,9 @@ def run(ctx: click.Context, paths: tuple[Path, ...], out_dir: Path, fps: float |
     then 1.
 
     \b
-    Example, on the bundled synthetic recordings:
-      wetimpact run sample_videos --out results
+    Examples:
+      wetimpact run sample_videos --out results        # the bundled synthetic recordings
+      wetimpact run recordings/ --out results/ -j 2 --fit cutoff_gap
     """
     started = time.time()
     failed_recordings: click.ClickException | None = None

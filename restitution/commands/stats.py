@@ -7,10 +7,11 @@ from pathlib import Path
 import click
 
 
-@click.command()
+@click.command(short_help="Per-condition e_n statistics and figures -> stats.csv.")
 @click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--by", "group_by", multiple=True, metavar="COLUMN",
-              help="Group by these drops.csv columns instead of every condition field (repeatable).")
+              help="Group by this drops.csv column (repeatable) [default: every condition field, "
+                   "e.g. layer_thickness_mm, viscosity_mPas].")
 @click.option("--no-figures", is_flag=True, help="Write stats.csv only.")
 def stats(run_dir: Path, group_by: tuple[str, ...], no_figures: bool) -> None:
     """Group the drops of DIR/drops.csv by condition and summarise e_n and sticking.
@@ -20,6 +21,11 @@ def stats(run_dir: Path, group_by: tuple[str, ...], no_figures: bool) -> None:
     unless --no-figures, DIR/figures/stats/: e_n vs layer thickness per viscosity (Fig 8),
     vs viscosity (Fig 9), vs impact velocity (Fig 10), and the e_n distribution per
     condition. Stuck drops count with e_n = 0; failed drops are left out and counted.
+
+    \b
+    Examples:
+      wetimpact stats results/
+      wetimpact stats results/ --by layer_thickness_mm --by viscosity_mPas
     """
     from restitution.errors import StatsError
     from restitution.stats import write_stats
