@@ -25,6 +25,8 @@ Z_95 = 1.959963984540054
 N_BOOTSTRAP = 4000
 #: Tukey fence factor for flagging outlier drops
 OUTLIER_IQR_FACTOR = 1.5
+#: condition_label of the drops that failed before their condition fields were read
+UNKNOWN_CONDITION = "condition unknown (unreadable metadata)"
 
 
 def bootstrap_mean_ci(values: np.ndarray, *, n_resamples: int = N_BOOTSTRAP, seed: int = 0) -> tuple[float, float]:
@@ -167,10 +169,14 @@ def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.D
 def _labels(table: pd.DataFrame, keys: Sequence[str]) -> list[str]:
     """Short condition names: the free ``condition`` label if it tells the groups apart,
     else the condition fields that differ between the groups."""
+    unknown = table[list(keys)].isna().all(axis=1) if keys else pd.Series(False, index=table.index)
     if "condition" in keys and table["condition"].nunique(dropna=False) == len(table):
-        return [str(v) for v in table["condition"]]
-    varying = [k for k in keys if table[k].nunique(dropna=False) > 1]
-    return [_label({k: row[k] for k in varying}) for _, row in table.iterrows()]
+        labels = [str(v) for v in table["condition"]]
+    else:
+        varying = [k for k in keys if table[k].nunique(dropna=False) > 1]
+        labels = [_label({k: row[k] for k in varying}) for _, row in table.iterrows()]
+    # drops whose recording and metadata could not be read have no condition at all
+    return [UNKNOWN_CONDITION if u else label for label, u in zip(labels, unknown)]
 
 
 #: drops.csv columns the statistics need

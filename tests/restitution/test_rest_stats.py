@@ -101,3 +101,19 @@ def test_figure_lines_join_only_conditions_that_differ_in_the_x_quantity() -> No
     fig8 = dict(stats_series(stats, "layer_thickness_mm", ["viscosity_mPas"], start_at_dry=True))
     assert sorted(fig8) == ["η = 20 mPa s", "η = 4.5 mPa s", "η = 50 mPa s"]
     assert (fig8["η = 20 mPa s"]["layer_thickness_mm"] == [0.0, 0.2]).all()  # starts at the dry impact
+
+
+def test_drops_without_any_condition_get_a_readable_label() -> None:
+    from restitution.stats import UNKNOWN_CONDITION
+
+    drops = pd.DataFrame([
+        {"video": "good", "status": "ok", "e_n": 0.6, "e_n_err": 0.001, "stuck": False, "v_impact_m_s": 2.36,
+         "rupture_height_mm": 2.0, "condition": "h200", "layer_thickness_mm": 0.2},
+        # its sidecar was invalid JSON: process could not read a single condition field
+        {"video": "broken", "status": "error", "e_n": np.nan, "e_n_err": np.nan, "stuck": False,
+         "v_impact_m_s": np.nan, "rupture_height_mm": np.nan, "condition": np.nan, "layer_thickness_mm": np.nan},
+    ])
+    table = per_condition(drops, ["condition", "layer_thickness_mm"]).set_index("videos")
+    assert table.loc["good", "condition_label"] == "h200"
+    assert table.loc["broken", "condition_label"] == UNKNOWN_CONDITION  # was "nan"
+    assert table.loc["broken", "n_failed"] == 1
