@@ -73,3 +73,17 @@ def test_damaged_first_image_keeps_the_folder_one_recording(tmp_path: Path) -> N
     folder = write_image_folder(tmp_path / "drop", make_frames(3, SHAPE), ".tif")
     (folder / "img_0.tif").write_bytes(b"")
     assert find_recordings([tmp_path]) == [folder]
+
+
+def test_photron_header_stands_for_its_mraw_and_an_orphan_header_is_not_lost(tmp_path: Path) -> None:
+    from tracking.io import open_recording
+
+    mraw = write_mraw(tmp_path / "drop_01", make_frames(3, SHAPE), 3, SHAPE, 8)
+    header = mraw.with_suffix(".cihx")
+    assert find_recordings([tmp_path]) == [mraw]  # folder: one recording, not two
+    assert find_recordings([header]) == [mraw]  # a header given by name: its frames
+    assert find_recordings([header, mraw]) == [mraw]
+    mraw.unlink()  # the frame file was not copied: the batch must say so, not "no recordings"
+    assert find_recordings([tmp_path]) == [header]
+    with pytest.raises(RecordingError, match="no frame file drop_01.mraw"):
+        open_recording(header, fps=4000)

@@ -166,7 +166,9 @@ def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
     ----------
     paths : iterable of str or Path
         Recording files, folders of recordings, or image folders. Files that are not
-        recordings (sidecars, headers, notes) are skipped; hidden folders are not searched.
+        recordings (sidecars, notes) are skipped; hidden folders are not searched. A Photron
+        header (``.cihx``/``.cih``) stands for its ``.mraw``; without the ``.mraw`` it is
+        returned itself, so that opening it reports the missing frame file.
 
     Returns
     -------
@@ -196,8 +198,19 @@ def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
     return unique
 
 
+def _header_recording(header: Path) -> Path:
+    """The recording a Photron header stands for: its ``.mraw``, or the header itself when the
+    ``.mraw`` is missing (opening it then says so, instead of the recording vanishing)."""
+    for suffix in (".mraw", ".MRAW"):
+        if header.with_suffix(suffix).is_file():
+            return header.with_suffix(suffix)
+    return header
+
+
 def _walk(path: Path) -> list[Path]:
     if path.is_file():
+        if path.suffix.lower() in HEADER_SUFFIXES:
+            return [_header_recording(path)]
         return [path] if is_recording_file(path) else []
     if is_image_folder(path):
         return [path]
