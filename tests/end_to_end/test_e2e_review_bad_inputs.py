@@ -107,3 +107,48 @@ def test_run_with_only_failed_recordings_stops_after_process_with_the_reason(tmp
     assert outcome.output.rstrip().endswith("(wrong extension?)")  # the reason is the last word
     assert not (out / "stats.csv").exists() and not (out / "report.html").exists()
     assert pd.read_csv(out / "drops.csv")["status"].tolist() == ["error"]
+
+
+def _bad_batch(folder: Path, good: Path, mraw: Path | None = None) -> dict[str, str]:
+    """Broken recordings beside a good one; returns video name -> expected words of its error."""
+    data = good.read_bytes()
+    sidecar = good.with_suffix(".json").read_text()
+    broken = {
+        "zero": (b"", sidecar, "file is empty"),
+        "truncated": (data[: len(data) // 2], sidecar, "file is truncated"),
+        "text": (b"just some text\n", sidecar, "not an AVI file"),
+        "bad_json": (data, '{"fps": 4000,', "invalid JSON at line"),
+        "fps_zero": (data, '{"fps": 0}', "fps must be > 0"),
+        "fps_text": (data, '{"fps": "abc"}', "fps must be a number"),
+        "no_fps": (data, "{}", "playback rate"),
+    }
+    for name, (content, meta, _) in broken.items():
+        (folder / f"{name}.avi").write_bytes(content)
+        (folder / f"{name}.json").write_text(meta)
+    return {name: words for name, (_, _, words) in broken.items()}
+
+
+def test_one_real_process_run_over_every_kind_of_broken_recording(good_recording: Path,
+                                                                 tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    expected = _bad_batch(good_recording.parent, good_recording)
+    out = tmp_path / "results"
+    # a real process: a traceback or FFmpeg's own stderr chatter would show up here
+    done = subprocess.run(
+        [sys.executable, "-c", "from restitution.cli import main; main()", "process",
+         str(good_recording.parent), "--out", str(out), "--no-figures"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr and "Traceback" not in done.stdout
+    assert " @ 0x" not in done.stderr  # e.g. "[mjpeg @ 0x55d0] overread 8"
+    assert f"{len(expected)} of {len(expected) + 1} recordings failed" in done.stderr
+    drops = pd.read_csv(out / "drops.csv").set_index("video")
+    assert drops.loc["drop_000", "status"] == "ok" and 0.6 < drops.loc["drop_000", "e_n"] < 0.9
+    for name, words in expected.items():
+        assert drops.loc[name, "status"] == "error"
+        assert words in drops.loc[name, "error"], (name, drops.loc[name, "error"])
+        line = next(line for line in done.stderr.splitlines() if line.startswith(f"  {name}: "))
+        assert f"{name}." in line and words in line  # the summary names the file and the problem

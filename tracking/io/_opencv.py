@@ -15,13 +15,18 @@ recording); it is reported as ``container_fps`` and never used as the recording 
 
 from __future__ import annotations
 
+import os
 import threading
 from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-import cv2
+# FFmpeg's decoder chatter ("[mjpeg @ 0x...] overread 8") goes straight to stderr and only
+# repeats what the RecordingError of a damaged file says; quiet (-8) unless the user sets it.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+
+import cv2  # noqa: E402  (after the log level: OpenCV reads it when FFmpeg starts)
 import numpy as np
 
 from tracking.errors import RecordingError
