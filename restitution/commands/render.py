@@ -119,6 +119,10 @@ def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
     if fmt == "avi" and camera.bit_depth != 8:
         raise click.BadParameter("an MJPEG AVI holds 8-bit frames: use --format tiff or mraw "
                                  "with --bit-depth 12", param_hint="--bit-depth")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise click.ClickException(f"cannot create the output folder {out_dir}: {exc.strerror or exc}") from exc
     with tqdm(total=drops, unit="drop", desc="render",
               disable=None if progress is None else not progress) as bar:
         try:

@@ -152,3 +152,10 @@ def test_one_real_process_run_over_every_kind_of_broken_recording(good_recording
         assert words in drops.loc[name, "error"], (name, drops.loc[name, "error"])
         line = next(line for line in done.stderr.splitlines() if line.startswith(f"  {name}: "))
         assert f"{name}." in line and words in line  # the summary names the file and the problem
+
+
+def test_render_into_a_folder_that_cannot_be_created_names_it(tmp_path: Path) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    outcome = _invoke("render", "--out", blocker / "synthetic", "--drops", "1", "--no-progress")
+    _assert_clean_error(outcome, f"cannot create the output folder {blocker / 'synthetic'}")
