@@ -13,8 +13,10 @@ time of one default impact, of a 100-point thickness sweep on one core, and
 the wall time of the same sweep on two processes.
 
 CPU times are the best of ``--repeat`` runs (the machine is shared, the minimum is the
-least disturbed), all measured in this one run. The ratio at equal error compares, for a
-target |e_n error|, the cheapest rtol of each method that reaches it.
+least disturbed), all measured in this one run; the simulator and the baseline take turns
+in every round, so that the load of the other users falls on both. The ratio at equal error compares, for a
+target |e_n error|, the cheapest rtol of each method that reaches it; those two are then
+timed again, in alternation, for the ratio.
 
 Writes benchmarks/results/simulator_work_precision.{md,csv,png}.
 
@@ -55,12 +57,23 @@ CASES = {
 
 def best_cpu(func: Callable[[], object], repeat: int, inner: int = 3) -> float:
     """Smallest mean CPU time (s) of ``inner`` calls over ``repeat`` rounds."""
-    best = math.inf
+    return best_cpu_interleaved([func], repeat, inner)[0]
+
+
+def best_cpu_interleaved(funcs: list[Callable[[], object]], repeat: int,
+                         inner: int = 3) -> list[float]:
+    """Smallest mean CPU time (s) of ``inner`` calls of each function over ``repeat`` rounds.
+
+    The functions take turns within every round, so that a burst of load from the other
+    users of the machine falls on both sides of a comparison, not on one of them.
+    """
+    best = [math.inf] * len(funcs)
     for _ in range(repeat):
-        t0 = time.process_time()
-        for _ in range(inner):
-            func()
-        best = min(best, (time.process_time() - t0) / inner)
+        for i, func in enumerate(funcs):
+            t0 = time.process_time()
+            for _ in range(inner):
+                func()
+            best[i] = min(best[i], (time.process_time() - t0) / inner)
     return best
 
 
@@ -71,13 +84,14 @@ def work_precision(repeat: int) -> pd.DataFrame:
         e_ref = simulate_impact(base.replace(rtol=1e-12)).e_n
         for rtol in RTOLS:
             ours = simulate_impact(base.replace(rtol=rtol))
-            t_ours = best_cpu(lambda p=base.replace(rtol=rtol): simulate_impact(p), repeat)
+            t_ours, t_base = best_cpu_interleaved(
+                [lambda p=base.replace(rtol=rtol): simulate_impact(p),
+                 lambda r=rtol: simulate_baseline(base, r)], repeat)
             rows.append({"case": case, "method": "simulator", "rtol": rtol, "e_n": ours.e_n,
                          "error": abs(ours.e_n - e_ref), "cpu_ms": t_ours * 1e3,
                          "steps": ours.nsteps, "rejected": ours.nrejected, "nfev": ours.nfev,
                          "stuck": ours.stuck, "e_ref": e_ref})
             b = simulate_baseline(base, rtol)
-            t_base = best_cpu(lambda r=rtol: simulate_baseline(base, r), repeat)
             rows.append({"case": case, "method": "baseline solve_ivp", "rtol": rtol,
                          "e_n": b.e_n, "error": abs(b.e_n - e_ref), "cpu_ms": t_base * 1e3,
                          "steps": b.nsteps, "rejected": math.nan, "nfev": b.nfev,
@@ -99,23 +113,32 @@ def cross_check() -> dict[str, float]:
     return out
 
 
-def equal_error_ratios(table: pd.DataFrame) -> pd.DataFrame:
+def equal_error_ratios(table: pd.DataFrame, repeat: int) -> pd.DataFrame:
+    """For each target error, the cheapest rtol of each method reaching it (by the table's
+    times), then those two configurations timed again in alternation, 3x the rounds: the
+    ratio of two times measured side by side, not minutes apart."""
     rows = []
     for case, group in table.groupby("case", sort=False):
+        base_params = BASE.replace(**CASES[case])
         for target in TARGETS:
             cheapest = {}
             for method, g in group.groupby("method"):
                 ok = g[g["error"] <= target]
                 cheapest[method] = ok.loc[ok["cpu_ms"].idxmin()] if len(ok) else None
             ours, base = cheapest.get("simulator"), cheapest.get("baseline solve_ivp")
-            rows.append({
-                "case": case, "target_error": target,
-                "simulator_ms": ours["cpu_ms"] if ours is not None else math.nan,
-                "simulator_rtol": ours["rtol"] if ours is not None else math.nan,
-                "baseline_ms": base["cpu_ms"] if base is not None else math.nan,
-                "baseline_rtol": base["rtol"] if base is not None else math.nan,
-                "speedup": (base["cpu_ms"] / ours["cpu_ms"]) if (
-                    ours is not None and base is not None) else math.nan})
+            row = {"case": case, "target_error": target,
+                   "simulator_rtol": ours["rtol"] if ours is not None else math.nan,
+                   "baseline_rtol": base["rtol"] if base is not None else math.nan,
+                   "simulator_ms": math.nan, "baseline_ms": math.nan, "speedup": math.nan}
+            if ours is not None and base is not None:
+                p_ours = base_params.replace(rtol=float(ours["rtol"]))
+                r_base = float(base["rtol"])
+                t_ours, t_base = best_cpu_interleaved(
+                    [lambda: simulate_impact(p_ours),
+                     lambda: simulate_baseline(base_params, r_base)], 3 * repeat)
+                row.update(simulator_ms=t_ours * 1e3, baseline_ms=t_base * 1e3,
+                           speedup=t_base / t_ours)
+            rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -175,6 +198,8 @@ def markdown(table: pd.DataFrame, ratios: pd.DataFrame, numbers: dict[str, float
                f"{numbers[f'sweep100_rtol{r}_two_processes_wall_s']:.3f} s wall | both cores |"
                for r in ("1e-09", "1e-06")], "",
              "## Speed-up at equal error (cheapest rtol reaching the target)", "",
+             "The two configurations chosen from the table below, timed again in "
+             "alternation (3x the rounds) for the ratio.", "",
              "| case | target \\|e_n error\\| | simulator | baseline | speed-up |",
              "| --- | --- | --- | --- | --- |"]
     for r in ratios.itertuples():
@@ -202,7 +227,7 @@ def main() -> None:
     args = parser.parse_args()
     RESULTS.mkdir(exist_ok=True)
     table = work_precision(args.repeat)
-    ratios = equal_error_ratios(table)
+    ratios = equal_error_ratios(table, args.repeat)
     numbers = speed(args.repeat)
     agreement = cross_check()
     print("agreement at rtol 1e-12:", {k: f"{v:.1e}" for k, v in agreement.items()})

@@ -314,10 +314,11 @@ def _no_escape_event(setup: ImpactSetup, segment: SegmentSpec) -> Event:
 def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
     """The segment's exit events as :class:`simulate.stepper.Event` in local coordinates.
 
-    ``smooth`` events (cut-off gap, wall contact, bridge attraction limit, rupture) lie
-    where the segment's own right-hand side is smooth: the step that crosses them is kept
-    and the end state read from its dense output. The others (film surface, end of
-    contact, film closing over the top) are reached by re-taking the step up to them.
+    ``smooth`` events (cut-off gap, wall contact, bridge attraction limit, rupture, the
+    return to x = 0 of a dry impact) lie where the segment's own right-hand side is
+    smooth: the step that crosses them is kept and the end state read from its dense
+    output. The others (film surface, end of contact, film closing over the top) are
+    reached by re-taking the step up to them.
     """
     h_s, h_r = setup.layer_m, setup.cutoff_m
     v_rest = setup.rest_speed_m_s
@@ -336,7 +337,9 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
         elif name == "release":
             events.append(Event(name, lambda y, v: y, -1))
         elif name == "surface":
-            events.append(Event(name, lambda y, v: y + h_s, -1))
+            # a kink of the film forces (they vanish above the film); none in the dry flight
+            smooth = not set(segment.forces) & {"buoyancy", "surface_tension", "drag"}
+            events.append(Event(name, lambda y, v: y + h_s, -1, smooth=smooth))
         elif name == "rest":
             events.append(Event(name, lambda y, v: abs(v) - v_rest, -1))
         elif name == "rupture":
