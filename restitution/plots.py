@@ -103,6 +103,10 @@ def _key_frames(track: pd.DataFrame, meta: TrackMeta, fit: ImpactFit) -> list[in
 def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit: ImpactFit, path: Path) -> Path:
     """A strip of key frames with the tracked circle, neck, surface and wall lines drawn on them.
 
+    Each tile is labelled with its frame number and time from frame 0 (ms). Colours: green
+    the tracked outline and centre, red the bridge neck, blue the film surface, yellow the
+    wall.
+
     Parameters
     ----------
     frames : tracking.io.FrameSource
@@ -139,7 +143,10 @@ def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit:
             half = 0.5 * row["neck_px"]
             neck_row = int(round(row["neck_row_px"]))
             cv2.line(tile, (int(round(row["col_px"] - half)), neck_row), (int(round(row["col_px"] + half)), neck_row), _RED, 1)
-        cv2.putText(tile, f"f{int(row['frame'])}", (3, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, _YELLOW, 1)
+        label = f"f{int(row['frame'])}  t = {1e3 * float(row['t_s']):.2f} ms"
+        (text_w, text_h), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.4, 1)
+        cv2.rectangle(tile, (0, 0), (text_w + 6, text_h + 8), (255, 255, 255), -1)  # readable on any image
+        cv2.putText(tile, label, (3, text_h + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
         tiles.append(tile)
     if not tiles:
         tiles = [np.zeros((*frames.shape, 3), np.uint8)]
