@@ -217,10 +217,19 @@ def write_report(run_dir: str | Path, output: str | Path | None = None, *,
     -------
     Path
         The written file.
+
+    Raises
+    ------
+    ReportError
+        Nothing to report in ``run_dir``, or ``output`` cannot be written.
     """
     inputs = collect_report_inputs(run_dir)
     output = Path(output) if output is not None else inputs.run_dir / "report.html"
-    return write_text(output, render_report(inputs, title=title))
+    page = render_report(inputs, title=title)
+    try:
+        return write_text(output, page)
+    except OSError as exc:
+        raise ReportError(f"cannot write the report {output}: {exc.strerror or exc}") from exc
 
 
 def _section(anchor: str, heading: str, body: str) -> str:

@@ -12,7 +12,8 @@ DEFAULT_DROP_FIGURES = 2
 
 @click.command(short_help="Measured vs simulated e_n per condition -> compare.csv.")
 @click.argument("run_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--params", "params_file", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--params", "params_file",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
               default=None,
               help="Model parameter file (JSON, e.g. from --fit) used instead of the paper's "
                    "section-6 defaults for everything the measurement does not give.")

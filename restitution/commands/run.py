@@ -27,7 +27,8 @@ from restitution.commands.stats import stats
                    "[default: granule_diameter_mm of the sidecar / experiment.json].")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Recordings processed in parallel (local processes).")
-@click.option("--params", "params_file", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--params", "params_file",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
               default=None, help="Model parameter file for compare (see `wetimpact compare`).")
 @click.option("--fit", "fit_names", multiple=True, metavar="NAME",
               help="Fit this open model parameter in compare (repeatable; see `wetimpact compare`).")
@@ -52,6 +53,7 @@ def run(ctx: click.Context, paths: tuple[Path, ...], out_dir: Path, fps: float |
       wetimpact run sample_videos --out results        # the bundled synthetic recordings
       wetimpact run recordings/ --out results/ -j 2 --fit cutoff_gap
     """
+    _check_compare_options(params_file, fit_names)  # before minutes of tracking, not after
     started = time.time()
     failed_recordings: click.ClickException | None = None
     click.echo("== process")
@@ -83,3 +85,19 @@ def _any_drop_ok(drops_file: Path) -> bool:
     import pandas as pd
 
     return bool((pd.read_csv(drops_file, usecols=["status"])["status"].astype(str) == "ok").any())
+
+
+def _check_compare_options(params_file: Path | None, fit_names: tuple[str, ...]) -> None:
+    """Fail on a bad --params file or --fit name now, as `wetimpact compare` would later."""
+    from restitution.model_fit import load_params_file, validate_fit_names
+
+    try:
+        if fit_names:
+            validate_fit_names(fit_names)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--fit") from exc
+    if params_file is not None:
+        try:
+            load_params_file(params_file)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint="--params") from exc

@@ -159,3 +159,32 @@ def test_render_into_a_folder_that_cannot_be_created_names_it(tmp_path: Path) ->
     blocker.write_text("not a folder")
     outcome = _invoke("render", "--out", blocker / "synthetic", "--drops", "1", "--no-progress")
     _assert_clean_error(outcome, f"cannot create the output folder {blocker / 'synthetic'}")
+
+
+@pytest.mark.parametrize(("option", "content", "words"), [
+    ("--params", None, "does not exist"),
+    ("--params", "{not json", "not a readable JSON parameter file"),
+    ("--fit", None, "cannot fit bogus"),
+])
+def test_run_rejects_bad_compare_options_before_tracking(good_recording: Path, tmp_path: Path,
+                                                         tracked: list[Path], option: str,
+                                                         content: str | None, words: str) -> None:
+    params = tmp_path / "params.json"
+    if content is not None:
+        params.write_text(content)
+    value = "bogus" if option == "--fit" else str(params)
+    outcome = _invoke("run", good_recording, "--out", tmp_path / "results", option, value, "--no-progress")
+    assert outcome.exit_code == 2 and "Traceback" not in outcome.output
+    assert option in outcome.output and words in outcome.output, outcome.output
+    assert tracked == []  # was: every recording tracked first, then compare failed
+    assert not (tmp_path / "results" / "drops.csv").exists()
+
+
+def test_report_to_an_unwritable_place_names_the_page(tmp_path: Path) -> None:
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "drops.csv").write_text("video,status,error,e_n\nd1,ok,,0.5\n")
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    outcome = _invoke("report", results, "-o", blocker / "report.html")
+    _assert_clean_error(outcome, f"cannot write the report {blocker / 'report.html'}")
