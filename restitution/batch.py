@@ -33,6 +33,7 @@ from restitution.outputs import (
     write_json,
     write_table,
 )
+from tracking.errors import RecordingError
 
 log = logging.getLogger(__name__)
 
@@ -135,6 +136,13 @@ def _conditions_from_files(path: Path, settings: ProcessSettings) -> dict[str, A
         return {}
 
 
+def _error_text(path: Path, exc: Exception) -> str:
+    """One line naming the recording and what went wrong (file errors already name their file)."""
+    text = " ".join((str(exc) or type(exc).__name__).split())
+    named = isinstance(exc, RecordingError) or str(path) in text
+    return text if named else f"{path}: {text}"
+
+
 def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) -> dict[str, Any]:
     """Open, track and fit one recording; write its track table and figures. Never raises.
 
@@ -173,6 +181,8 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
             )
             fit = fit_impact(kin, settings.fit)
             row.update(fit.as_row())
+            if not fit.success:
+                row["error"] = f"{path}: {fit.message}"
             row.update(
                 mm_per_px=kin.scale.m_per_px * 1e3, scale_source=kin.scale.source,
                 layer_thickness_image_mm=kin.layer_thickness_m * 1e3,
@@ -191,7 +201,7 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
     except Exception as exc:  # one bad recording must become an error row, never end the batch
         log.debug("recording %s failed", path, exc_info=True)
         row = {**_conditions_from_files(Path(path), settings), **row}
-        row.update(status="error", error=str(exc) or type(exc).__name__)
+        row.update(status="error", error=_error_text(Path(path), exc))
     row["elapsed_s"] = time.perf_counter() - start
     return row
 

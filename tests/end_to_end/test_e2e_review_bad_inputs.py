@@ -188,3 +188,28 @@ def test_report_to_an_unwritable_place_names_the_page(tmp_path: Path) -> None:
     blocker.write_text("not a folder")
     outcome = _invoke("report", results, "-o", blocker / "report.html")
     _assert_clean_error(outcome, f"cannot write the report {blocker / 'report.html'}")
+
+
+def test_recordings_the_tracker_or_the_fit_cannot_use_are_named_with_the_reason(
+        good_recording: Path) -> None:
+    import cv2
+    import numpy as np
+
+    from tracking.io import open_recording
+
+    folder = good_recording.parent
+    with open_recording(good_recording) as rec:
+        frames = rec.frames[0:10]  # free fall only: the granule never reaches the wall
+    rows, cols = frames.shape[1:]
+    for name, clip in (("blank", np.full((20, rows, cols), 200, np.uint8)), ("approach_only", frames)):
+        writer = cv2.VideoWriter(str(folder / f"{name}.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 30,
+                                 (cols, rows), isColor=False)
+        for frame in clip:
+            writer.write(frame)
+        writer.release()
+        (folder / f"{name}.json").write_text('{"fps": 4000, "mm_per_px": 0.025}')
+    outcome = _invoke("process", folder, "--out", folder.parent / "results", "--no-progress", "--no-figures")
+    _assert_clean_error(outcome, "2 of 3 recordings failed")
+    for name, words in (("blank", "no wall found"), ("approach_only", "never reaches")):
+        line = next(line for line in outcome.output.splitlines() if line.startswith(f"  {name}: "))
+        assert str(folder / f"{name}.avi") in line and words in line, line  # file and problem
