@@ -12,6 +12,7 @@ row 0.0, col 0.0.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -86,9 +87,18 @@ class RayGrid:
     from_down_rad: np.ndarray
 
     def __post_init__(self) -> None:
-        # Sample offsets along every ray (float32), so a frame needs one addition per axis.
-        object.__setattr__(self, "_row_offsets", (self.d_row[:, None] * self.offsets_px[None, :]).astype(np.float32))
-        object.__setattr__(self, "_col_offsets", (self.d_col[:, None] * self.offsets_px[None, :]).astype(np.float32))
+        object.__setattr__(self, "_subsets", {})
+
+    def rays_outside(self, excluded_half_angle_rad: float) -> "_RaySubset":
+        """The rays at least ``excluded_half_angle_rad`` from straight down, with their sample
+        offsets ready for one remap (built once per distinct subset)."""
+        keep = self.from_down_rad >= excluded_half_angle_rad
+        key = int(np.count_nonzero(keep))
+        subset = self._subsets.get(key)
+        if subset is None:
+            subset = _RaySubset.make(self, keep)
+            self._subsets[key] = subset
+        return subset
 
     @classmethod
     def make(cls, n_rays: int, half_width_px: float, step_px: float = 0.5) -> "RayGrid":
@@ -98,6 +108,36 @@ class RayGrid:
         n_half = int(np.ceil(half_width_px / step_px))
         from_down = np.abs(np.angle(np.exp(1j * angles)))
         return cls(angles, np.arange(-n_half, n_half + 1) * step_px, np.cos(angles), np.sin(angles), from_down)
+
+
+@dataclass(frozen=True)
+class _RaySubset:
+    """The rays of a RayGrid that an exclusion leaves, laid out for :func:`edge_points`.
+
+    ``ids`` index the grid; ``d_row``, ``d_col`` are their unit directions; ``dirs_xy`` (n, 2)
+    the same as (col, row); ``offsets_xy`` (n, n_samples, 2) float32 the sample offsets from
+    the ray's point at the predicted radius, as (col, row) (one two-channel remap map after one
+    addition); ``reach_xy`` (n, 2) how far a ray's ends lie from that point along each axis,
+    and ``half_length_px`` along the ray, px; ``all_true`` (n,) a mask of all rays (read-only).
+    """
+
+    ids: np.ndarray
+    d_row: np.ndarray
+    d_col: np.ndarray
+    dirs_xy: np.ndarray
+    offsets_xy: np.ndarray
+    reach_xy: np.ndarray
+    half_length_px: float
+    all_true: np.ndarray
+
+    @classmethod
+    def make(cls, grid: RayGrid, keep: np.ndarray) -> "_RaySubset":
+        ids = np.nonzero(keep)[0]
+        dirs_xy = np.stack([grid.d_col[ids], grid.d_row[ids]], axis=1)
+        offsets_xy = (dirs_xy[:, None, :] * grid.offsets_px[None, :, None]).astype(np.float32)
+        half_length = float(np.abs(grid.offsets_px).max())
+        return cls(ids, grid.d_row[ids], grid.d_col[ids], dirs_xy, offsets_xy, np.abs(dirs_xy) * half_length,
+                   half_length, np.ones(ids.size, bool))
 
 
 def edge_points(
@@ -138,24 +178,23 @@ def edge_points(
     n_rays_tried : int
         Rays that were not excluded up front (the denominator of the arc fraction).
     """
-    d_row, d_col = grid.d_row, grid.d_col
-    row_off, col_off = grid._row_offsets, grid._col_offsets
-    ray_ids = np.arange(d_row.size)
-    if excluded_half_angle_rad > 0:
-        keep = grid.from_down_rad >= excluded_half_angle_rad
-        d_row, d_col, ray_ids = d_row[keep], d_col[keep], ray_ids[keep]
-        row_off, col_off = row_off[keep], col_off[keep]
+    rays = grid.rays_outside(excluded_half_angle_rad)
+    d_row, d_col, ray_ids = rays.d_row, rays.d_col, rays.ids
     radii = radius_px + grid.offsets_px
     h, w = norm.shape
-    base_row = ((centre[0] - origin[0]) + d_row * radius_px).astype(np.float32)
-    base_col = ((centre[1] - origin[1]) + d_col * radius_px).astype(np.float32)
-    map_row = row_off + base_row[:, None]
-    map_col = col_off + base_col[:, None]
+    # Each ray's point at the predicted radius, ROI coordinates (col, row); all samples of all
+    # rays come from one remap of a two-channel map.
+    base_xy = np.array([centre[1] - origin[1], centre[0] - origin[0]]) + rays.dirs_xy * radius_px
+    maps = rays.offsets_xy + base_xy.astype(np.float32)[:, None, :]
     # A ray is a straight segment: it lies in the region iff both its ends do.
-    lo_r, hi_r = np.minimum(map_row[:, 0], map_row[:, -1]), np.maximum(map_row[:, 0], map_row[:, -1])
-    lo_c, hi_c = np.minimum(map_col[:, 0], map_col[:, -1]), np.maximum(map_col[:, 0], map_col[:, -1])
-    inside = (lo_r >= 0) & (hi_r <= h - 1) & (lo_c >= 0) & (hi_c <= w - 1)
-    prof = cv2.remap(norm, map_col, map_row, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    # Every ray lies within radius + its half length of the centre: test that disc first.
+    r_out = radius_px + rays.half_length_px
+    y, x = centre[0] - origin[0], centre[1] - origin[1]
+    if r_out <= x <= w - 1.0 - r_out and r_out <= y <= h - 1.0 - r_out:
+        inside = rays.all_true
+    else:
+        inside = np.all((base_xy >= rays.reach_xy) & (base_xy <= np.array([w - 1.0, h - 1.0]) - rays.reach_xy), axis=1)
+    prof = cv2.remap(norm, maps, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     # The edge of a dark disc under any symmetric blur is where the profile crosses halfway
     # between the disc's level just inside the edge and the background's just outside. The
     # first pass takes the levels at the ends of the rays (medians over the rays). A backlit
@@ -174,8 +213,8 @@ def edge_points(
         n_s = prof.shape[1]
         k3, k4 = np.maximum(k - round(3.0 / step), 0), np.maximum(k - round(4.0 / step), 0)
         k_out = np.minimum(k + 1 + round(3.0 / step), n_s - 1)
-        in3, in4 = fast_median(prof[idx, k3]), fast_median(prof[idx, k4])
-        level = 0.5 * (in3 + 3.0 * (in3 - in4) + fast_median(prof[idx, k_out]))
+        in3, in4 = fast_median(prof[idx, k3], overwrite=True), fast_median(prof[idx, k4], overwrite=True)
+        level = 0.5 * (in3 + 3.0 * (in3 - in4) + fast_median(prof[idx, k_out], overwrite=True))
         idx, k, r_edge = _crossings(prof, radii, level, inside)
     rows = centre[0] + d_row[idx] * r_edge
     cols = centre[1] + d_col[idx] * r_edge
@@ -203,10 +242,13 @@ def _crossings(
     return idx, k, radii[k] + frac * (radii[1] - radii[0])
 
 
-def fast_median(values: np.ndarray) -> float:
+def fast_median(values: np.ndarray, *, overwrite: bool = False) -> float:
     """Median of a small 1-D array (the upper median for an even count); much cheaper per call
-    than :func:`numpy.median` for the few hundred values of one frame."""
-    ordered = np.sort(values)
+    than :func:`numpy.median` for the few hundred values of one frame. ``overwrite``: sort
+    ``values`` in place (a temporary the caller does not need) instead of a copy."""
+    ordered = values if overwrite else np.sort(values)
+    if overwrite:
+        ordered.sort()
     return float(ordered[ordered.size // 2])
 
 
@@ -228,12 +270,16 @@ def taubin_circle(rows: np.ndarray, cols: np.ndarray) -> tuple[float, float, flo
     Newton's method on Taubin's characteristic polynomial, started at 0 (Chernov's TaubinNewton),
     on coordinates centred at the points' mean.
     """
-    mr, mc = rows.mean(), cols.mean()
-    x, y = cols - mc, rows - mr
-    xyz = np.stack([x, y, x * x + y * y])
-    moments = (xyz @ xyz.T) / rows.size  # all second moments in one product
-    mxx, myy, mxy = moments[0, 0], moments[1, 1], moments[0, 1]
-    mxz, myz, mzz = moments[0, 2], moments[1, 2], moments[2, 2]
+    n = rows.size
+    mr, mc = float(rows.sum()) / n, float(cols.sum()) / n
+    xyz = np.empty((3, n))
+    x, y, z = xyz
+    np.subtract(cols, mc, out=x)
+    np.subtract(rows, mr, out=y)
+    np.multiply(x, x, out=z)
+    z += y * y
+    # All second moments in one product.
+    (mxx, mxy, mxz), (_, myy, myz), (_, _, mzz) = ((xyz @ xyz.T) * (1.0 / n)).tolist()
     mz = mxx + myy
     cov_xy = mxx * myy - mxy * mxy
     a3 = 4.0 * mz
@@ -254,7 +300,7 @@ def taubin_circle(rows: np.ndarray, cols: np.ndarray) -> tuple[float, float, flo
     det = xn * xn - xn * mz + cov_xy
     cx = (mxz * (myy - xn) - myz * mxy) / det / 2.0
     cy = (myz * (mxx - xn) - mxz * mxy) / det / 2.0
-    return float(cy + mr), float(cx + mc), float(np.sqrt(cx * cx + cy * cy + mz))
+    return float(cy + mr), float(cx + mc), math.sqrt(cx * cx + cy * cy + mz)
 
 
 def refine_circle(
@@ -286,50 +332,59 @@ def refine_circle(
     rms : float
         Weighted RMS residual, px.
     """
-    p = np.array(seed, dtype=float)
-    jac = np.empty((rows.size, 3))
-    jac[:, 2] = -1.0
-    shape = 0.0 if shape_px is None else shape_px
+    p0, p1, p2 = (float(v) for v in seed)
+    # Rows 0-2: the negated Jacobian (d dist / d centre = -(unit vector), d / d radius = -1);
+    # row 3: the residuals. One weighted product with its transpose gives the normal matrix
+    # (columns 0-2) and the gradient (column 3).
+    work = np.empty((4, rows.size))
+    work[2] = 1.0
+    resid = work[3]
     for it in range(n_iter):
-        dr, dc = rows - p[0], cols - p[1]
-        dist = np.hypot(dr, dc) + 1e-12
-        resid = dist - p[2] - shape
+        dr, dc = rows - p0, cols - p1
+        dist = np.hypot(dr, dc)
+        dist += 1e-12
+        np.subtract(dist, p2, out=resid)
+        if shape_px is not None:
+            resid -= shape_px
         # Tukey biweight with c = 4.685 robust sigmas; the 0.05 px floor keeps noise-free
         # synthetic edges from rejecting everything.
-        scale = max(1.4826 * fast_median(np.abs(resid)), 0.05)
-        u2 = np.square(resid * (1.0 / (4.685 * scale)))
-        w = np.square(np.maximum(1.0 - u2, 0.0))
-        np.divide(dr, dist, out=jac[:, 0])
-        np.divide(dc, dist, out=jac[:, 1])
-        jac[:, :2] *= -1.0
-        jw = jac * w[:, None]
-        inverse = _inverse_3x3(jac.T @ jw)
-        step = inverse @ -(jw.T @ resid)
-        p += step
-        if np.abs(step).max() < 1e-3 or it == n_iter - 1:
+        scale = max(1.4826 * fast_median(np.abs(resid), overwrite=True), 0.05)
+        w = resid * (1.0 / (4.685 * scale))
+        w *= w
+        np.subtract(1.0, w, out=w)
+        np.maximum(w, 0.0, out=w)
+        w *= w
+        np.divide(dr, dist, out=work[0])
+        np.divide(dc, dist, out=work[1])
+        (a, b, c, g0), (_, e, f, g1), (_, _, i, g2) = ((work[:3] * w) @ work.T).tolist()
+        inverse = _inverse_3x3(a, b, c, e, f, i)
+        s0, s1, s2 = (row[0] * g0 + row[1] * g1 + row[2] * g2 for row in inverse)
+        p0, p1, p2 = p0 + s0, p1 + s1, p2 + s2
+        if max(abs(s0), abs(s1), abs(s2)) < 1e-3 or it == n_iter - 1:
             break
     # Covariance at the last linearisation (the final step is below 1e-3 px).
     dof = max(float(w.sum()) - 3.0, 1.0)
-    var = float((w * resid * resid).sum()) / dof
-    return p, inverse * var, w, float(np.sqrt(var))
+    var = float(w @ (resid * resid)) / dof
+    return np.array([p0, p1, p2]), np.array(inverse) * var, w, math.sqrt(var)
 
 
-def _inverse_3x3(m: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric positive-definite 3 x 3 matrix by cofactors (a fraction of the
-    cost of :func:`numpy.linalg.inv` for one small matrix per frame).
+def _inverse_3x3(a: float, b: float, c: float, e: float, f: float, i: float) -> list[list[float]]:
+    """Inverse of the symmetric positive-definite matrix [[a, b, c], [b, e, f], [c, f, i]] by
+    cofactors, in plain floats (a fraction of the cost of :func:`numpy.linalg.inv` for one
+    small matrix per iteration).
 
     Raises
     ------
     numpy.linalg.LinAlgError
         If the matrix is singular (all points on a line, or too few of them).
     """
-    (a, b, c), (_, e, f), (_, _, i) = m.tolist()
     co_a, co_b, co_c = e * i - f * f, c * f - b * i, b * f - c * e
     det = a * co_a + b * co_b + c * co_c
     if not abs(det) > 1e-12 * abs(a * e * i):
         raise np.linalg.LinAlgError("singular normal matrix in the circle fit")
-    inv = [[co_a, co_b, co_c], [co_b, a * i - c * c, b * c - a * f], [co_c, b * c - a * f, a * e - b * b]]
-    return np.array(inv) / det
+    k = 1.0 / det
+    co_bf = (b * c - a * f) * k
+    return [[co_a * k, co_b * k, co_c * k], [co_b * k, (a * i - c * c) * k, co_bf], [co_c * k, co_bf, (a * e - b * b) * k]]
 
 
 def fit_granule(
@@ -342,11 +397,18 @@ def fit_granule(
     max_row_px: float = np.inf,
     excluded_half_angle_rad: float = 0.0,
     shape_px: np.ndarray | None = None,
+    shape_below_arc: float | None = None,
 ) -> CircleFit | None:
     """Centre and radius of the granule in one region of interest.
 
-    Parameters are those of :func:`edge_points`, and ``shape_px`` (n_rays,): the granule's
-    known deviation from a circle per ray (see :func:`refine_circle`), px.
+    Parameters are those of :func:`edge_points`, and
+
+    shape_px : ndarray, (n_rays,), optional
+        The granule's known deviation from a circle per ray (see :func:`refine_circle`), px.
+    shape_below_arc : float, optional
+        Use ``shape_px`` only when a plain circle fitted to the same edge points has an arc
+        fraction below this (a part of the outline only); None: always use it. The edge points
+        are found once for both fits.
 
     Returns
     -------
@@ -361,20 +423,34 @@ def fit_granule(
         return None
     try:
         seed = taubin_circle(rows, cols)
-        params, cov, weights, rms = refine_circle(
-            rows, cols, seed, shape_px=None if shape_px is None else shape_px[rays])
     except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError):
         return None
-    if not np.all(np.isfinite(params)) or not (0.5 * radius_px < params[2] < 2.0 * radius_px):
+    n_rays = grid.angles.size
+    if shape_px is not None and shape_below_arc is not None and rows.size >= shape_below_arc * n_rays:
+        # The whole outline may be in view: the plain circle decides.
+        plain = _refined_fit(rows, cols, rays, seed, None, radius_px, n_rays)
+        if plain is None or plain.arc_fraction >= shape_below_arc:
+            return plain
+    return _refined_fit(rows, cols, rays, seed, None if shape_px is None else shape_px[rays], radius_px, n_rays)
+
+
+def _refined_fit(
+    rows: np.ndarray, cols: np.ndarray, rays: np.ndarray, seed: tuple[float, float, float],
+    shape_px: np.ndarray | None, radius_px: float, n_rays: int,
+) -> CircleFit | None:
+    """The geometric fit from a seed as a CircleFit; None if it fails or leaves the radius range."""
+    try:
+        params, cov, weights, rms = refine_circle(rows, cols, seed, shape_px=shape_px)
+    except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError):
         return None
-    errs = np.sqrt(np.clip(np.diag(cov), 0.0, None) + SYSTEMATIC_PX**2)
-    n_used = int((weights > 0).sum())
-    residuals = np.full(grid.angles.size, np.nan)
-    residuals[rays] = np.hypot(rows - params[0], cols - params[1]) - params[2]
-    return CircleFit(
-        float(params[0]), float(params[1]), float(params[2]), float(errs[0]), float(errs[1]),
-        float(errs[2]), n_used, rms, n_used / max(grid.angles.size, 1), residuals,
-    )
+    row, col, radius = params.tolist()
+    if not (math.isfinite(row) and math.isfinite(col) and 0.5 * radius_px < radius < 2.0 * radius_px):
+        return None
+    errs = [math.sqrt(max(v, 0.0) + SYSTEMATIC_PX**2) for v in cov.diagonal().tolist()]
+    n_used = int(np.count_nonzero(weights > 0))
+    residuals = np.full(n_rays, np.nan)
+    residuals[rays] = np.hypot(rows - row, cols - col) - radius
+    return CircleFit(row, col, radius, errs[0], errs[1], errs[2], n_used, rms, n_used / max(n_rays, 1), residuals)
 
 
 def coarse_find(norm: np.ndarray, *, max_row_px: float, stride: int = 4) -> tuple[float, float, float] | None:

@@ -6,6 +6,7 @@ right; the centre of pixel (0, 0) is at row 0.0, col 0.0.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -71,11 +72,11 @@ class SceneLines:
 
     def surface_row_at(self, col_px: float) -> float:
         """Row of the film surface (the wall if dry) at column ``col_px``, px."""
-        return self.surface_row_px + np.tan(self.tilt_rad) * (col_px - self.col_ref_px)
+        return self.surface_row_px + math.tan(self.tilt_rad) * (col_px - self.col_ref_px)
 
     def wall_row_at(self, col_px: float) -> float:
         """Row of the wall's top edge at column ``col_px``, px."""
-        return self.wall_row_px + np.tan(self.tilt_rad) * (col_px - self.col_ref_px)
+        return self.wall_row_px + math.tan(self.tilt_rad) * (col_px - self.col_ref_px)
 
 
 def frame_gain(frame: np.ndarray, background: np.ndarray) -> float:
@@ -121,12 +122,13 @@ def estimate_background(frames: np.ndarray) -> Background:
     ValueError
         If fewer than 2 frames are given or they are not a 3-D stack.
     """
-    stack = np.asarray(frames, dtype=np.float32)
-    if stack.ndim != 3 or stack.shape[0] < 2:
-        raise ValueError(f"estimate_background needs a (n >= 2, rows, cols) stack, got shape {stack.shape}")
-    levels = np.percentile(stack[:, ::4, ::4].reshape(stack.shape[0], -1), _GAIN_PERCENTILE, axis=1)
+    frames = np.asarray(frames)
+    if frames.ndim != 3 or frames.shape[0] < 2:
+        raise ValueError(f"estimate_background needs a (n >= 2, rows, cols) stack, got shape {frames.shape}")
+    levels = _row_percentile(frames[:, ::4, ::4].reshape(frames.shape[0], -1), _GAIN_PERCENTILE)
     gains = levels / np.median(levels)
-    stack /= gains[:, None, None].astype(np.float32)
+    # One pass: conversion to float32 and the gain correction together.
+    stack = np.divide(frames, gains[:, None, None].astype(np.float32), dtype=np.float32)
     top = stack.max(axis=0)
     noise = _temporal_noise(stack)
     band = np.maximum(4.0 * noise, 0.02 * top)
@@ -149,6 +151,18 @@ def estimate_background(frames: np.ndarray) -> Background:
     return Background(_fill_never_uncovered(image.astype(np.float32)), noise, stack.shape[0])
 
 
+def _row_percentile(values: np.ndarray, q: float) -> np.ndarray:
+    """Percentile ``q`` of every row of a 2-D array with linear interpolation (numpy's default
+    method), from one partial sort: a fraction of :func:`numpy.percentile`'s cost."""
+    n = values.shape[1]
+    pos = q / 100.0 * (n - 1)
+    lo = int(math.floor(pos))
+    hi = min(lo + 1, n - 1)
+    part = np.partition(values, [lo, hi], axis=1)
+    a, b = part[:, lo].astype(float), part[:, hi].astype(float)
+    return a + (b - a) * (pos - lo)
+
+
 def _fill_never_uncovered(image: np.ndarray, *, min_area_px: int = 50) -> np.ndarray:
     """Fill dark islands of the background that no sample showed uncovered.
 
@@ -157,7 +171,7 @@ def _fill_never_uncovered(image: np.ndarray, *, min_area_px: int = 50) -> np.nda
     larger than a dust speck (``min_area_px``) and, unlike the wall, does not reach the bottom
     row; it is filled from its surroundings (Telea inpainting).
     """
-    dark = (image < 0.5 * np.percentile(image[::4, ::4], _GAIN_PERCENTILE)).astype(np.uint8)
+    dark = (image < 0.5 * float(_row_percentile(image[::4, ::4].reshape(1, -1), _GAIN_PERCENTILE)[0])).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
     bottom = set(np.unique(labels[-1]).tolist())
     islands = [k for k in range(1, n) if k not in bottom and stats[k, cv2.CC_STAT_AREA] >= min_area_px]
@@ -181,7 +195,7 @@ def _temporal_noise(stack: np.ndarray) -> float:
     """Robust per-pixel temporal noise in the bright part of a gain-corrected stack, camera units."""
     sub = stack[:, ::8, ::8]
     diffs = np.abs(np.diff(sub, axis=0))
-    bright = sub[:-1] > 0.5 * np.percentile(sub, _GAIN_PERCENTILE)
+    bright = sub[:-1] > 0.5 * float(_row_percentile(sub.reshape(1, -1), _GAIN_PERCENTILE)[0])
     steady = diffs[bright]
     if steady.size == 0:
         return 1.0

@@ -200,6 +200,7 @@ class _Loop:
         bright = inv_background[self.ref_rows, self.ref_cols] < 2.0 * float(np.median(inv_background))
         self.ref_rows, self.ref_cols = self.ref_rows[bright], self.ref_cols[bright]
         self.inv_ref = inv_background[self.ref_rows, self.ref_cols]
+        self.ref_flat = self.ref_rows * cols + self.ref_cols  # flat indices: a cheaper gather
         self.history: list[tuple[int, float, float, float]] = []  # (frame, row, col, radius)
         self.impacted = False
         self.impact_frame = math.inf
@@ -213,6 +214,8 @@ class _Loop:
         self.dark_deficit = 0.8
         self.attach_width_px = math.nan
         self.frame_index = 0
+        self.gain_frame = -1  # the frame whose lamp gain inv_gain holds
+        self.inv_gain = np.float32(1.0)
         self.last_neck_px = math.nan
         self.shape = _ShapeTemplate(settings.n_rays)
         self.faded_frames: set[int] = set()
@@ -220,11 +223,15 @@ class _Loop:
 
     # -- per frame ------------------------------------------------------------------------
     def normalised(self, frame: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
-        """Background-normalised ROI, flicker removed (gain from a sparse grid of bright pixels)."""
-        gain = fast_median(frame[self.ref_rows, self.ref_cols] * self.inv_ref)
+        """Background-normalised ROI, flicker removed (gain from a sparse grid of bright pixels,
+        measured once per frame)."""
+        if self.gain_frame != self.frame_index:
+            ref = frame.ravel()[self.ref_flat] if frame.flags.c_contiguous else frame[self.ref_rows, self.ref_cols]
+            self.inv_gain = np.float32(1.0 / max(fast_median(ref * self.inv_ref, overwrite=True), 1e-6))
+            self.gain_frame = self.frame_index
         roi = frame[r0:r1, c0:c1].astype(np.float32)
         roi *= self.inv_bg[r0:r1, c0:c1]
-        roi *= np.float32(1.0 / max(gain, 1e-6))
+        roi *= self.inv_gain
         return roi
 
     def predict(self) -> tuple[float, float, float] | None:
@@ -259,13 +266,10 @@ class _Loop:
             return None, None
         norm = self.normalised(frame, r0, r1, c0, c1)
         excl = self.exclusion_rad(rad)
+        # On a part of the outline only, the fit places the granule's own shape, not a circle.
         fit = fit_granule(norm, (float(r0), float(c0)), (row, col), rad, self.grid,
-                          max_row_px=surface - margin, excluded_half_angle_rad=excl)
-        template = self.shape.template()
-        if fit is not None and template is not None and fit.arc_fraction < _WHOLE_ARC:
-            # Part of the outline only: place the granule's own shape, not a circle.
-            fit = fit_granule(norm, (float(r0), float(c0)), (row, col), rad, self.grid,
-                              max_row_px=surface - margin, excluded_half_angle_rad=excl, shape_px=template)
+                          max_row_px=surface - margin, excluded_half_angle_rad=excl,
+                          shape_px=self.shape.template(), shape_below_arc=_WHOLE_ARC)
         if retry and fit is not None and math.hypot(fit.row_px - row, fit.col_px - col) > 0.5 * s.edge_search_px:
             # The prediction was poor: a new region of interest and rays from the first fit.
             return self.fit(frame, (fit.row_px, fit.col_px, fit.radius_px), retry=False)
