@@ -284,10 +284,33 @@ def _fit_summary(fit: dict) -> str:
             " The table shows the fitted model.")
 
 
+#: captions of the figures `stats` and `compare` write, by file-name prefix
+FIGURE_CAPTIONS = (
+    ("compare_fig11", "Fig 11: e_n against the layer thickness; measured means with their 95 % CI "
+                      "over the simulated curves"),
+    ("compare_fig12", "Fig 12: simulated energy taken by each force against the layer thickness"),
+    ("compare_fig13", "Fig 13: simulated bridge forces against the granule's height above the "
+                      "film, for the thickest measured layer that rebounds"),
+    ("en_vs_layer_thickness", "Fig 8: measured e_n against the layer thickness, one line per viscosity"),
+    ("en_vs_viscosity", "Fig 9: measured e_n against the viscosity, one line per layer thickness"),
+    ("en_vs_impact_velocity", "Fig 10: measured e_n against the impact velocity, one line per film "
+                              "and liquid"),
+    ("en_distribution", "e_n of every drop, per condition (box: quartiles; stuck drops at 0)"),
+)
+
+
+def _caption(stem: str) -> str:
+    """What a figure shows, followed by its file name; unknown figures get their file name."""
+    for prefix, text in FIGURE_CAPTIONS:
+        if stem.startswith(prefix):
+            return f"{text} ({stem}.png)"
+    return stem
+
+
 def _figures_body(paths: list[Path], *, thumbnail: bool) -> str:
     if not paths:
         return "<p class=\"note\">No figures.</p>"
-    return "\n".join(_figure_html(p, caption=p.stem, thumbnail=thumbnail) for p in paths)
+    return "\n".join(_figure_html(p, caption=_caption(p.stem), thumbnail=thumbnail) for p in paths)
 
 
 def _drops_body(inputs: ReportInputs) -> str:

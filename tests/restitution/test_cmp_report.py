@@ -101,3 +101,12 @@ def test_report_command_writes_the_page_or_says_why_not(tmp_path: Path) -> None:
     assert "<title>Lab &lt;run&gt; 7</title>" in (tmp_path / "r.html").read_text(encoding="utf-8")
     outcome = CliRunner().invoke(main, ["report", str(tmp_path / "empty")])
     assert outcome.exit_code == 1 and "does not exist" in outcome.output
+
+
+def test_figures_of_stats_and_compare_carry_a_caption_saying_what_they_show(tmp_path: Path) -> None:
+    run_dir = make_results_folder(tmp_path / "res")
+    page = write_report(run_dir).read_text(encoding="utf-8")
+    captions = re.findall(r"<figcaption>(.*?)</figcaption>", page, re.S)
+    fig11 = next(c for c in captions if "compare_fig11_e_n_vs_layer.png" in c)
+    assert fig11.startswith("Fig 11: e_n against the layer thickness")  # was the bare file stem
+    assert "stats_e_n_vs_layer" in captions  # a figure of unknown kind keeps its name
