@@ -22,7 +22,8 @@ class FrameAccess:
     shape : tuple of int
         (rows, cols) of one frame.
     times_s : ndarray
-        Time of every frame, s (from per-frame timestamps if the source has them, else frame / fps).
+        Time of every frame from frame 0, s (a Recording's ``times_s``; for a bare frame source
+        its per-frame timestamps if it has them, else frame / fps).
     name : str
         What to call the recording in error messages.
     """
@@ -74,6 +75,21 @@ def frame_access(recording: Any) -> FrameAccess:
 
 
 def _frame_times(recording: Any, frames: Any, n_frames: int, name: str) -> np.ndarray:
+    """Time of every frame from frame 0, s.
+
+    A Recording knows best (:attr:`tracking.io.Recording.times_s`): the file's timestamps only
+    when the fps came from the file, ``frame / fps`` when the user gave it, and the camera's
+    frame numbers where an image folder has gaps. A bare frame source: its timestamps, else
+    ``frame / fps``.
+    """
+    if recording is not frames and hasattr(recording, "times_s"):
+        times = np.asarray(recording.times_s, dtype=float)
+        if times.shape != (n_frames,) or not np.all(np.isfinite(times)) or not np.all(np.diff(times) > 0):
+            raise ValueError(
+                f"{name}: the recording's frame times must be {n_frames} finite, strictly increasing "
+                f"values, got shape {times.shape}"
+            )
+        return times - times[0]
     stamps = getattr(frames, "timestamps_s", None)
     if stamps is not None:
         stamps = np.asarray(stamps, dtype=float)

@@ -8,8 +8,9 @@ bridge ruptured (or, on a dry wall, after it left the wall). Frames are read by 
 reader with random access never decodes the frames that are skipped.
 
 Coordinates: ``row_px`` grows downward (the wall is at the bottom), ``col_px`` to the right; the
-centre of pixel (0, 0) is at row 0.0, col 0.0. Times: ``t_s`` = frame / fps (or the reader's
-per-frame timestamps), 0 at frame 0.
+centre of pixel (0, 0) is at row 0.0, col 0.0. Times: ``t_s`` is the Recording's ``times_s``
+(frame / fps when the fps was given; the file's timestamps when the fps came from the file; the
+camera's frame numbers / fps for an image folder with gaps), 0 at frame 0.
 """
 
 from __future__ import annotations
