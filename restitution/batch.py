@@ -46,7 +46,7 @@ LEADING_COLUMNS = (
 #: further result columns, after the condition fields
 TRAILING_COLUMNS = (
     "e_n_err_fit", "e_n_err_window", "v_impact_err_m_s", "v_rebound_err_m_s", "rupture_source", "dry",
-    "layer_thickness_image_mm", "n_approach", "n_rebound", "n_frames", "track_file", "figure_files",
+    "layer_thickness_image_mm", "granule_diameter_image_mm", "n_approach", "n_rebound", "n_frames", "track_file", "figure_files",
     "elapsed_s", "path",
 )
 RESULT_COLUMNS = frozenset(LEADING_COLUMNS + TRAILING_COLUMNS)
@@ -186,6 +186,7 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
             row.update(
                 mm_per_px=kin.scale.m_per_px * 1e3, scale_source=kin.scale.source,
                 layer_thickness_image_mm=kin.layer_thickness_m * 1e3,
+                granule_diameter_image_mm=2.0 * float(meta.radius_free_px) * kin.scale.m_per_px * 1e3,
             )
             track_file = out / "tracks" / f"{video}.csv"
             write_table(track_file, _physical_table(track, kin.table))
@@ -204,6 +205,30 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
         row.update(status="error", error=_error_text(Path(path), exc))
     row["elapsed_s"] = time.perf_counter() - start
     return row
+
+
+#: relative difference between the granule's diameter in the image (at the scale used) and
+#: its stated diameter above which the scale is probably wrong (sample scatter is ~2 %)
+SCALE_MISMATCH = 0.1
+
+
+def scale_mismatches(drops: pd.DataFrame) -> list[str]:
+    """Drops whose granule, at the scale used, is not the stated diameter: one line each.
+
+    Only drops with a given scale (``scale_source == "given"``) and a stated
+    ``granule_diameter_mm`` can disagree; a calibrated scale agrees by construction.
+    """
+    needed = {"granule_diameter_image_mm", "granule_diameter_mm", "scale_source", "mm_per_px"}
+    if not needed <= set(drops.columns):
+        return []
+    good = drops[(drops["status"] == "ok") & (drops["scale_source"] == "given")]
+    image = pd.to_numeric(good["granule_diameter_image_mm"], errors="coerce")
+    stated = pd.to_numeric(good["granule_diameter_mm"], errors="coerce")
+    off = good[(image / stated - 1.0).abs() > SCALE_MISMATCH]
+    return [f"{row['video']}: the granule measures {row['granule_diameter_image_mm']:.2f} mm across at "
+            f"{row['mm_per_px']:g} mm/px, but granule_diameter_mm is {row['granule_diameter_mm']:g}: "
+            f"check mm_per_px (or leave it out to calibrate from the diameter)"
+            for _, row in off.iterrows()]
 
 
 def order_columns(drops: pd.DataFrame) -> pd.DataFrame:

@@ -58,7 +58,7 @@ def process(paths: tuple[Path, ...], out_dir: Path, fps: float | None, mm_per_px
       wetimpact process drop_01.avi drop_02.avi --out results/ --fps 4000 --mm-per-px 0.025
       wetimpact process recordings/ --out results/ -j 2 --no-figures
     """
-    from restitution.batch import ProcessSettings, process_recordings
+    from restitution.batch import ProcessSettings, process_recordings, scale_mismatches
     from restitution.errors import RestitutionError
     from tracking.errors import TrackingError
 
@@ -75,6 +75,8 @@ def process(paths: tuple[Path, ...], out_dir: Path, fps: float | None, mm_per_px
     click.echo(f"{n} recordings: {n_ok} ok ({n_stuck} stuck), {len(result.failures)} failed; "
                f"{result.n_processed} processed, {result.n_skipped} unchanged and skipped")
     click.echo(f"drops table: {out_dir / 'drops.csv'}")
+    for line in scale_mismatches(result.drops):
+        click.echo(f"warning: {line}", err=True)
     if result.failures:
         lines = "\n".join(f"  {video}: {error}" for video, error in result.failures)
         raise click.ClickException(f"{len(result.failures)} of {n} recordings failed:\n{lines}")

@@ -213,3 +213,18 @@ def test_recordings_the_tracker_or_the_fit_cannot_use_are_named_with_the_reason(
     for name, words in (("blank", "no wall found"), ("approach_only", "never reaches")):
         line = next(line for line in outcome.output.splitlines() if line.startswith(f"  {name}: "))
         assert str(folder / f"{name}.avi") in line and words in line, line  # file and problem
+
+
+def test_a_given_scale_that_contradicts_the_granule_diameter_is_warned_about(
+        good_recording: Path, tmp_path: Path) -> None:
+    # the sidecar says 0.025 mm/px and 1.75 mm; twice the scale makes the granule 3.5 mm
+    wrong = _invoke("process", good_recording, "--out", tmp_path / "wrong", "--mm-per-px", "0.05",
+                    "--no-progress", "--no-figures")
+    assert wrong.exit_code == 0, wrong.output
+    assert "warning: drop_000: the granule measures 3." in wrong.output
+    assert "granule_diameter_mm is 1.75: check mm_per_px" in wrong.output
+    drops = pd.read_csv(tmp_path / "wrong" / "drops.csv")
+    # 5 %: the drawn diameter scatters by 0.03 mm (2 %) around 1.75 mm, plus the tracker's radius error
+    assert drops.loc[0, "granule_diameter_image_mm"] == pytest.approx(3.5, rel=0.05)
+    right = _invoke("process", good_recording, "--out", tmp_path / "right", "--no-progress", "--no-figures")
+    assert right.exit_code == 0 and "warning" not in right.output
