@@ -125,7 +125,18 @@ def _bad_batch(folder: Path, good: Path, mraw: Path | None = None) -> dict[str, 
     for name, (content, meta, _) in broken.items():
         (folder / f"{name}.avi").write_bytes(content)
         (folder / f"{name}.json").write_text(meta)
-    return {name: words for name, (_, _, words) in broken.items()}
+    expected = {name: words for name, (_, _, words) in broken.items()}
+    if mraw is not None:  # a Photron file cut short, header intact
+        from simulate.camera_writers import write_mraw
+        from tracking.io import open_recording
+
+        with open_recording(good) as rec:
+            frames = rec.frames[:]
+        write_mraw(frames, mraw, fps=4000.0, exposure_s=5e-5, bit_depth=8)
+        mraw.write_bytes(mraw.read_bytes()[: frames[0].size * (len(frames) // 2)])
+        mraw.with_suffix(".json").write_text(sidecar)
+        expected[mraw.stem] = "file is truncated"
+    return expected
 
 
 def test_one_real_process_run_over_every_kind_of_broken_recording(good_recording: Path,
@@ -133,7 +144,8 @@ def test_one_real_process_run_over_every_kind_of_broken_recording(good_recording
     import subprocess
     import sys
 
-    expected = _bad_batch(good_recording.parent, good_recording)
+    expected = _bad_batch(good_recording.parent, good_recording,
+                          mraw=good_recording.parent / "cut_short.mraw")
     out = tmp_path / "results"
     # a real process: a traceback or FFmpeg's own stderr chatter would show up here
     done = subprocess.run(
@@ -228,3 +240,22 @@ def test_a_given_scale_that_contradicts_the_granule_diameter_is_warned_about(
     assert drops.loc[0, "granule_diameter_image_mm"] == pytest.approx(3.5, rel=0.05)
     right = _invoke("process", good_recording, "--out", tmp_path / "right", "--no-progress", "--no-figures")
     assert right.exit_code == 0 and "warning" not in right.output
+
+
+@pytest.mark.parametrize("command", ["process", "run", "stats", "compare", "report"])
+@pytest.mark.parametrize("case", ["missing", "empty", "no_recordings"])
+def test_every_command_on_a_path_with_nothing_usable(tmp_path: Path, command: str, case: str) -> None:
+    path = tmp_path / "data"
+    if case != "missing":
+        path.mkdir()
+    if case == "no_recordings":
+        (path / "notes.txt").write_text("lab notes, no video")
+        (path / "drop_01.json").write_text('{"fps": 4000}')
+    if command in ("process", "run"):
+        outcome = _invoke(command, path, "--out", tmp_path / "results", "--no-progress")
+        words = "no such file or folder" if case == "missing" else "no recordings found"
+    else:
+        outcome = _invoke(command, path, *(["--no-progress"] if command == "compare" else []))
+        words = "does not exist" if (command, case) == ("report", "missing") else "drops.csv"
+    _assert_clean_error(outcome, str(path), words)
+    assert len(outcome.output.strip().splitlines()) <= 3  # a message, not a wall of text
