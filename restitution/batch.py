@@ -335,7 +335,9 @@ def process_recordings(
 
     out = Path(out_dir)
     _check_writable(out)
-    recordings = [Path(p) for p in find_recordings([Path(p) for p in paths])]
+    # DIR may sit inside an input folder: its own figures are never recordings
+    recordings = [Path(p) for p in find_recordings([Path(p) for p in paths])
+                  if not Path(p).resolve().is_relative_to(out.resolve())]
     if not recordings:
         raise ProcessError(f"no recordings found in {', '.join(map(str, paths))}")
     names = video_names(recordings)

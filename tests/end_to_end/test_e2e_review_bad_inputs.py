@@ -259,3 +259,13 @@ def test_every_command_on_a_path_with_nothing_usable(tmp_path: Path, command: st
         words = "does not exist" if (command, case) == ("report", "missing") else "drops.csv"
     _assert_clean_error(outcome, str(path), words)
     assert len(outcome.output.strip().splitlines()) <= 3  # a message, not a wall of text
+
+
+def test_results_folder_inside_the_input_folder_is_not_read_back_as_recordings(
+        good_recording: Path) -> None:
+    folder = good_recording.parent
+    for out in (folder / "results", folder / "results", folder / "other_results"):
+        outcome = _invoke("process", folder, "--out", out, "--no-progress")
+        # was: the second run took results/figures/drops/*.png for an image-folder recording
+        assert outcome.exit_code == 0, outcome.output
+        assert outcome.output.startswith("1 recordings: 1 ok"), outcome.output

@@ -87,3 +87,14 @@ def test_photron_header_stands_for_its_mraw_and_an_orphan_header_is_not_lost(tmp
     assert find_recordings([tmp_path]) == [header]
     with pytest.raises(RecordingError, match="no frame file drop_01.mraw"):
         open_recording(header, fps=4000)
+
+
+def test_results_folders_inside_the_input_are_not_searched(tree: Path) -> None:
+    before = find_recordings([tree])
+    results = tree / "dry" / "results"  # `wetimpact process recordings --out recordings/dry/results`
+    write_image_folder(results / "figures" / "drops", make_frames(3, SHAPE))
+    (results / "drops.csv").write_text("video,status\n")
+    (results / "run.json").write_text("{}")
+    assert find_recordings([tree]) == before
+    (results / "run.json").unlink()  # without both markers it is an ordinary folder
+    assert results / "figures" / "drops" in find_recordings([tree])

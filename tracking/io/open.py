@@ -41,6 +41,8 @@ READERS: dict[str, Callable[[Path], FrameSource]] = {
 }
 RECORDING_SUFFIXES = frozenset(READERS)
 _NOT_RECORDINGS = (".json", ".truth.csv")
+#: files that mark a results folder of ``wetimpact process``; such folders are not searched
+RESULTS_MARKERS = ("drops.csv", "run.json")
 
 
 def open_frames(path: str | Path) -> FrameSource:
@@ -166,7 +168,8 @@ def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
     ----------
     paths : iterable of str or Path
         Recording files, folders of recordings, or image folders. Files that are not
-        recordings (sidecars, notes) are skipped; hidden folders are not searched. A Photron
+        recordings (sidecars, notes) are skipped; hidden folders and results folders of
+        ``wetimpact process`` (holding ``drops.csv`` and ``run.json``) are not searched. A Photron
         header (``.cihx``/``.cih``) stands for its ``.mraw``; without the ``.mraw`` it is
         returned itself, so that opening it reports the missing frame file.
 
@@ -216,7 +219,12 @@ def _walk(path: Path) -> list[Path]:
         return [path]
     found: list[Path] = []
     for child in sorted(path.iterdir()):
-        if child.name.startswith(".") or child.name == "__pycache__":
+        if child.name.startswith(".") or child.name == "__pycache__" or _is_results_folder(child):
             continue
         found.extend(_walk(child))
     return found
+
+
+def _is_results_folder(folder: Path) -> bool:
+    """A results folder of ``wetimpact process`` (its figures are PNGs, not a recording)."""
+    return all((folder / name).is_file() for name in RESULTS_MARKERS)
