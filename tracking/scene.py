@@ -145,9 +145,10 @@ def estimate_background(frames: np.ndarray) -> Background:
     # reference are empty-scene samples; darker ones are covered by the granule or its shadow,
     # brighter ones lit by its core.
     keep = (stack >= (top - band)[None]) & (stack <= (top + band)[None])
-    count = keep.sum(axis=0, dtype=np.float32)
+    # Integer counts (exact; uint8 sums are the cheapest while they cannot overflow).
+    count = keep.view(np.uint8).sum(axis=0, dtype=np.uint8 if stack.shape[0] < 256 else np.int64)
     np.multiply(stack, keep, out=stack)
-    image = stack.sum(axis=0) / np.maximum(count, 1.0)
+    image = stack.sum(axis=0) / np.maximum(count, 1).astype(np.float32)
     return Background(_fill_never_uncovered(image.astype(np.float32)), noise, stack.shape[0])
 
 

@@ -198,7 +198,8 @@ class _Loop:
         rows, cols = access.shape
         step = 16
         self.ref_rows, self.ref_cols = np.mgrid[step // 2: rows: step, step // 2: cols: step].reshape(2, -1)
-        bright = inv_background[self.ref_rows, self.ref_cols] < 2.0 * float(np.median(inv_background))
+        # Bright: lit at least half as much as the typical pixel (median of a 2-px grid).
+        bright = inv_background[self.ref_rows, self.ref_cols] < 2.0 * float(np.median(inv_background[::2, ::2]))
         self.ref_rows, self.ref_cols = self.ref_rows[bright], self.ref_cols[bright]
         self.inv_ref = inv_background[self.ref_rows, self.ref_cols]
         self.ref_flat = self.ref_rows * cols + self.ref_cols  # flat indices: a cheaper gather
@@ -539,11 +540,12 @@ def _meta(track: pd.DataFrame, lines: SceneLines, dry: bool, n: int, loop: _Loop
         rupture = find_rupture(sub["frame"].to_numpy(), sub["t_s"].to_numpy(), sub["neck_px"].to_numpy(),
                                sub["bridge"].to_numpy(), faded)
     # Free fall: before the impact, the whole outline seen (the radius is refined only then).
-    whole = track["n_edge_points"] >= _WHOLE_ARC * loop.settings.n_rays
-    free = track[(track["quality"] == "ok") & whole & (track["frame"] < loop.impact_frame)]
-    if len(free) >= 2:
-        radius = float(free["radius_px"].mean())
-        sem = float(free["radius_px"].std(ddof=1) / math.sqrt(len(free)))
+    whole = track["n_edge_points"].to_numpy() >= _WHOLE_ARC * loop.settings.n_rays
+    ok = np.array([q == "ok" for q in track["quality"].tolist()], dtype=bool)
+    free = track["radius_px"].to_numpy()[ok & whole & (track["frame"].to_numpy() < loop.impact_frame)]
+    if free.size >= 2:
+        radius = float(free.mean())
+        sem = float(free.std(ddof=1)) / math.sqrt(free.size)
         radius_err = math.hypot(sem, SYSTEMATIC_PX)
     else:
         radius, radius_err = math.nan, math.nan
