@@ -125,6 +125,17 @@ def _read_table(path: Path, required: Sequence[str], producer: str) -> pd.DataFr
     return table
 
 
+def ci_summary(table: pd.DataFrame) -> str:
+    """How many simulated e_n lie inside the measured 95 % CI, counting only conditions that
+    have a CI (a condition with fewer than two good drops has none, so it is not a miss)."""
+    has_ci = np.isfinite(table["e_n_ci_low"].astype(float)) & np.isfinite(table["e_n_ci_high"].astype(float))
+    inside = table["inside_ci"].astype(str).str.lower().eq("true") & has_ci
+    text = f"{int(inside.sum())} of {int(has_ci.sum())} conditions"
+    if not has_ci.all():
+        text += f"; {int((~has_ci).sum())} with fewer than two good drops have no CI"
+    return text
+
+
 def condition_columns(drops: pd.DataFrame, stats: pd.DataFrame) -> list[str]:
     """The columns that identify a condition: the condition fields stats.csv was grouped by.
 

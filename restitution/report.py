@@ -260,12 +260,14 @@ def _conditions_body(inputs: ReportInputs) -> str:
 
 
 def _compare_summary(table: pd.DataFrame) -> str:
-    inside = table["inside_ci"].astype(str).str.lower().eq("true") if "inside_ci" in table else None
-    if inside is None or "e_n_residual" not in table:
+    from restitution.compare import ci_summary
+
+    needed = {"inside_ci", "e_n_residual", "e_n_ci_low", "e_n_ci_high"}
+    if not needed <= set(table.columns):
         return f"{len(table)} conditions compared."
     rms = float(np.sqrt(np.nanmean(np.square(table["e_n_residual"].astype(float)))))
     return (f"The simulated e_n lies inside the measured 95 % confidence interval for "
-            f"<b>{int(inside.sum())} of {len(table)}</b> conditions; rms of measured minus "
+            f"<b>{html.escape(ci_summary(table))}</b>; rms of measured minus "
             f"simulated e_n: <b>{rms:.4f}</b>.")
 
 

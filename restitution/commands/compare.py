@@ -56,7 +56,7 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
       wetimpact compare results/ --fit cutoff_gap      # writes results/fitted_params.json
       wetimpact compare other_results/ --params results/fitted_params.json
     """
-    from restitution.compare import CompareError, CompareSettings, compare_conditions, \
+    from restitution.compare import CompareError, CompareSettings, ci_summary, compare_conditions, \
         measured_conditions, read_run_tables, write_compare
     from restitution.model_fit import load_params_file, validate_fit_names
     from simulate.params import ImpactParams
@@ -88,9 +88,8 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
                          "e_n_ci_high", "e_n_sim", "inside_ci", "rupture_height_mm",
                          "rupture_height_mm_sim", "stuck_fraction", "stuck_sim") if c in table]
     click.echo(table[shown].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    n_inside = int(table["inside_ci"].sum())
-    click.echo(f"simulated e_n inside the measured 95 % CI for {n_inside} of {len(table)} "
-               f"conditions; rms residual {_rms(table['e_n_residual']):.4f}")
+    click.echo(f"simulated e_n inside the measured 95 % CI for {ci_summary(table)}; "
+               f"rms residual {_rms(table['e_n_residual']):.4f}")
     if figures:
         click.echo(f"figures: {len(figures)} in {run_dir / 'figures'}")
     click.echo(f"compare table: {csv_path}")

@@ -94,3 +94,21 @@ def test_bad_inputs_are_clear_errors(tmp_path: Path) -> None:
     no_match = _stats().assign(viscosity_mPas=[10.0, 10.0])
     with pytest.raises(CompareError, match="no condition"):
         measured_conditions(_drops(), no_match)
+
+
+def test_ci_summary_does_not_count_conditions_without_a_ci_as_misses() -> None:
+    import math
+
+    import pandas as pd
+
+    from restitution.compare import ci_summary
+
+    table = pd.DataFrame({
+        "e_n_ci_low": [0.60, 0.50, math.nan, 0.0],   # the third has one good drop: no CI
+        "e_n_ci_high": [0.65, 0.52, math.nan, 0.0],  # the fourth: every drop stuck, CI [0, 0]
+        "e_n_sim": [0.62, 0.55, 0.70, 0.0],
+        "inside_ci": [True, False, False, True],
+    })
+    # was "2 of 4 conditions": the condition without a CI looked like a miss of the model
+    assert ci_summary(table) == "2 of 3 conditions; 1 with fewer than two good drops have no CI"
+    assert ci_summary(table.iloc[:2]) == "1 of 2 conditions"
