@@ -83,7 +83,8 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
         figures = [] if no_figures else _write_figures(run_dir, table, drops, settings,
                                                         curve_points, drop_figures, progress)
     except (CompareError, ValueError, OSError) as exc:
-        raise click.ClickException(str(exc)) from exc
+        text = str(exc)  # name the results folder when the message does not
+        raise click.ClickException(text if str(run_dir) in text else f"{run_dir}: {text}") from exc
     shown = [c for c in ("layer_thickness_mm", "viscosity_mPas", "n_ok", "e_n_mean", "e_n_ci_low",
                          "e_n_ci_high", "e_n_sim", "inside_ci", "rupture_height_mm",
                          "rupture_height_mm_sim", "stuck_fraction", "stuck_sim") if c in table]

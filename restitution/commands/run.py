@@ -46,7 +46,8 @@ def run(ctx: click.Context, paths: tuple[Path, ...], out_dir: Path, fps: float |
     per condition (`wetimpact stats`), simulates every condition with the paper's model
     (`wetimpact compare`) and writes DIR/report.html (`wetimpact report`). Recordings that
     fail become error rows; the later steps still run on the others, and the exit status is
-    then 1.
+    then 1. When compare cannot run (e.g. no layer_thickness_mm in the metadata), the report
+    still shows the measurements, and the exit status is 1.
 
     \b
     Examples:
@@ -72,12 +73,21 @@ def run(ctx: click.Context, paths: tuple[Path, ...], out_dir: Path, fps: float |
     click.echo("== stats")
     ctx.invoke(stats, run_dir=out_dir)
     click.echo("== compare")
-    ctx.invoke(compare, run_dir=out_dir, params_file=params_file, fit_names=fit_names,
-               drop_figures=drop_figures, progress=progress)
+    failed_compare: click.ClickException | None = None
+    try:
+        ctx.invoke(compare, run_dir=out_dir, params_file=params_file, fit_names=fit_names,
+                   drop_figures=drop_figures, progress=progress)
+    except click.ClickException as exc:  # the report still shows the measurements
+        failed_compare = exc
+        click.echo(f"warning: compare failed, the report shows the measurements only: "
+                   f"{exc.format_message()}", err=True)
     click.echo("== report")
     ctx.invoke(report, run_dir=out_dir)
+    problems = [f"compare failed: {failed_compare.format_message()}"] if failed_compare else []
     if failed_recordings is not None:
-        raise click.ClickException(f"finished, but {failed_recordings.format_message()}")
+        problems.append(failed_recordings.format_message())
+    if problems:
+        raise click.ClickException("finished, but " + "; ".join(problems))
 
 
 def _any_drop_ok(drops_file: Path) -> bool:

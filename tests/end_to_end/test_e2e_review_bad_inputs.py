@@ -269,3 +269,15 @@ def test_results_folder_inside_the_input_folder_is_not_read_back_as_recordings(
         # was: the second run took results/figures/drops/*.png for an image-folder recording
         assert outcome.exit_code == 0, outcome.output
         assert outcome.output.startswith("1 recordings: 1 ok"), outcome.output
+
+
+def test_run_without_condition_metadata_still_reports_the_measurements(good_recording: Path,
+                                                                        tmp_path: Path) -> None:
+    # a sidecar with fps and scale but no layer_thickness_mm: compare has nothing to simulate
+    good_recording.with_suffix(".json").write_text('{"fps": 4000, "mm_per_px": 0.025}')
+    out = tmp_path / "results"
+    outcome = _invoke("run", good_recording.parent, "--out", out, "--no-progress", "--drop-figures", "0")
+    _assert_clean_error(outcome, f"compare failed: {out}: ", "layer_thickness_mm")
+    assert (out / "stats.csv").is_file()
+    assert (out / "report.html").is_file()  # was: run stopped at compare, no report at all
+    assert pd.read_csv(out / "drops.csv")["status"].tolist() == ["ok"]
