@@ -115,9 +115,9 @@ class _RaySubset:
     """The rays of a RayGrid that an exclusion leaves, laid out for :func:`edge_points`.
 
     ``ids`` index the grid; ``d_row``, ``d_col`` are their unit directions; ``dirs_xy`` (n, 2)
-    the same as (col, row); ``offsets_xy`` (n, n_samples, 2) float32 the sample offsets from
-    the ray's point at the predicted radius, as (col, row) (one two-channel remap map after one
-    addition); ``reach_xy`` (n, 2) how far a ray's ends lie from that point along each axis,
+    the same as (col, row); ``col_offsets``, ``row_offsets`` (n, n_samples) float32 the sample
+    offsets from the ray's point at the predicted radius (the remap maps after one addition
+    each); ``reach_xy`` (n, 2) how far a ray's ends lie from that point along each axis,
     and ``half_length_px`` along the ray, px; ``all_true`` (n,) a mask of all rays (read-only).
     """
 
@@ -125,7 +125,8 @@ class _RaySubset:
     d_row: np.ndarray
     d_col: np.ndarray
     dirs_xy: np.ndarray
-    offsets_xy: np.ndarray
+    col_offsets: np.ndarray
+    row_offsets: np.ndarray
     reach_xy: np.ndarray
     half_length_px: float
     all_true: np.ndarray
@@ -133,11 +134,15 @@ class _RaySubset:
     @classmethod
     def make(cls, grid: RayGrid, keep: np.ndarray) -> "_RaySubset":
         ids = np.nonzero(keep)[0]
-        dirs_xy = np.stack([grid.d_col[ids], grid.d_row[ids]], axis=1)
-        offsets_xy = (dirs_xy[:, None, :] * grid.offsets_px[None, :, None]).astype(np.float32)
+        d_row, d_col = grid.d_row[ids], grid.d_col[ids]
+        dirs_xy = np.stack([d_col, d_row], axis=1)
+        col_offsets = (d_col[:, None] * grid.offsets_px[None, :]).astype(np.float32)
+        row_offsets = (d_row[:, None] * grid.offsets_px[None, :]).astype(np.float32)
         half_length = float(np.abs(grid.offsets_px).max())
-        return cls(ids, grid.d_row[ids], grid.d_col[ids], dirs_xy, offsets_xy, np.abs(dirs_xy) * half_length,
-                   half_length, np.ones(ids.size, bool))
+        all_true = np.ones(ids.size, bool)
+        all_true.flags.writeable = False
+        return cls(ids, d_row, d_col, dirs_xy, col_offsets, row_offsets, np.abs(dirs_xy) * half_length,
+                   half_length, all_true)
 
 
 def edge_points(
@@ -183,9 +188,11 @@ def edge_points(
     radii = radius_px + grid.offsets_px
     h, w = norm.shape
     # Each ray's point at the predicted radius, ROI coordinates (col, row); all samples of all
-    # rays come from one remap of a two-channel map.
+    # rays come from one remap.
     base_xy = np.array([centre[1] - origin[1], centre[0] - origin[0]]) + rays.dirs_xy * radius_px
-    maps = rays.offsets_xy + base_xy.astype(np.float32)[:, None, :]
+    base32 = base_xy.astype(np.float32)
+    map_col = rays.col_offsets + base32[:, 0:1]
+    map_row = rays.row_offsets + base32[:, 1:2]
     # A ray is a straight segment: it lies in the region iff both its ends do.
     # Every ray lies within radius + its half length of the centre: test that disc first.
     r_out = radius_px + rays.half_length_px
@@ -194,7 +201,7 @@ def edge_points(
         inside = rays.all_true
     else:
         inside = np.all((base_xy >= rays.reach_xy) & (base_xy <= np.array([w - 1.0, h - 1.0]) - rays.reach_xy), axis=1)
-    prof = cv2.remap(norm, maps, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    prof = cv2.remap(norm, map_col, map_row, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     # The edge of a dark disc under any symmetric blur is where the profile crosses halfway
     # between the disc's level just inside the edge and the background's just outside. The
     # first pass takes the levels at the ends of the rays (medians over the rays). A backlit
