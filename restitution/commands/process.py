@@ -72,7 +72,8 @@ def process(paths: tuple[Path, ...], out_dir: Path, fps: float | None, mm_per_px
     n = len(result.drops)
     n_ok = n - len(result.failures)
     n_stuck = int(result.drops.loc[result.drops["status"] == "ok", "stuck"].astype(bool).sum())
-    click.echo(f"{n} recordings: {n_ok} ok ({n_stuck} stuck), {len(result.failures)} failed; "
+    click.echo(f"{n} recording{'s' if n != 1 else ''}: {n_ok} ok ({n_stuck} stuck), "
+               f"{len(result.failures)} failed; "
                f"{result.n_processed} processed, {result.n_skipped} unchanged and skipped")
     click.echo(f"drops table: {out_dir / 'drops.csv'}")
     for line in scale_mismatches(result.drops):

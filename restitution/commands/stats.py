@@ -35,7 +35,9 @@ def stats(run_dir: Path, group_by: tuple[str, ...], no_figures: bool) -> None:
     except (StatsError, OSError) as exc:
         raise click.ClickException(str(exc)) from exc
     keys = run.group_by
-    click.echo(f"{len(run.stats)} conditions from {len(run.drops)} drops "
+    n_conditions, n_drops = len(run.stats), len(run.drops)
+    click.echo(f"{n_conditions} condition{'s' if n_conditions != 1 else ''} from {n_drops} "
+               f"drop{'s' if n_drops != 1 else ''} "
                f"(grouped by {', '.join(keys) or 'nothing'})")
     varying = [k for k in keys if run.stats[k].nunique(dropna=False) > 1] or keys[:1]
     shown = [*varying, "n_ok", "n_stuck", "e_n_mean", "e_n_ci_low", "e_n_ci_high"]

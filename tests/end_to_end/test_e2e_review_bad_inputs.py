@@ -268,7 +268,7 @@ def test_results_folder_inside_the_input_folder_is_not_read_back_as_recordings(
         outcome = _invoke("process", folder, "--out", out, "--no-progress")
         # was: the second run took results/figures/drops/*.png for an image-folder recording
         assert outcome.exit_code == 0, outcome.output
-        assert outcome.output.startswith("1 recordings: 1 ok"), outcome.output
+        assert outcome.output.startswith("1 recording: 1 ok"), outcome.output
 
 
 def test_run_without_condition_metadata_still_reports_the_measurements(good_recording: Path,

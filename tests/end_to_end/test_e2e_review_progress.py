@@ -25,7 +25,7 @@ def test_no_progress_bar_when_stderr_is_not_a_terminal(project_root: Path, tmp_p
     # CliRunner's stderr is not a TTY, like a log file or a pipe
     output = _process(project_root, tmp_path)
     assert "rec/s" not in output and "\r" not in output  # no tqdm line
-    assert "1 recordings: 1 ok" in output
+    assert "1 recording: 1 ok" in output
 
 
 def test_progress_flag_forces_the_bar(project_root: Path, tmp_path: Path) -> None:
