@@ -12,7 +12,9 @@ For each recording format the synthetic camera writes, the script times
 
 Repetitions are interleaved (decode, track, decode, track, ...) and the median is kept, so the
 ratios compare like with like on a shared machine. Also reported: frames per second of the
-tracker on in-memory 512 x 256 8-bit frames.
+tracker on in-memory 512 x 256 8-bit frames, whole runs (background model included) and the
+frame loop alone: the extra time of tracking all 150 frames over tracking the first 50 (same
+background sampling), per extra frame.
 
     python benchmarks/tracking_speed.py            # writes benchmarks/results/tracking_speed.*
 """
@@ -40,7 +42,9 @@ from simulate.camera import write_drop  # noqa: E402
 from tracking.io import Recording, open_recording  # noqa: E402
 from tracking.track import TrackSettings, track_recording  # noqa: E402
 
-REPEATS = 5
+REPEATS = 9
+#: the short run that, subtracted from the full one, leaves the frame loop's own time
+HEAD_FRAMES = 50
 #: every frame analysed: the granule sticks and the rest criterion is switched off
 ALL_FRAMES = TrackSettings(rest_frames=10_000)
 
@@ -65,6 +69,23 @@ def _median_times(make_rec, settings: TrackSettings) -> tuple[float, float, int,
         result, meta = track_recording(rec, settings=settings)
         track.append(time.perf_counter() - t0)
     return statistics.median(decode), statistics.median(track), len(result), meta.n_decoded
+
+
+def _loop_fps(frames: np.ndarray, fps: float) -> tuple[int, int]:
+    """Frames per second of the frame loop alone and the number of extra frames it is measured
+    on: the median over interleaved pairs of (time of all frames - time of the first
+    HEAD_FRAMES), both with every frame analysed and the same background sampling."""
+    extra = len(frames) - HEAD_FRAMES
+    differences = []
+    for _ in range(REPEATS):
+        times = []
+        for subset in (frames, frames[:HEAD_FRAMES]):
+            rec = Recording.from_array(subset, fps=fps)
+            t0 = time.perf_counter()
+            track_recording(rec, settings=ALL_FRAMES)
+            times.append(time.perf_counter() - t0)
+        differences.append(times[0] - times[1])
+    return round(extra / statistics.median(differences)), extra
 
 
 def main() -> None:
@@ -95,6 +116,7 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     table.to_csv(RESULTS / "tracking_speed.csv", index=False)
     mem = table[(table["reader"] == "memory") & table["run"].str.startswith("all")].iloc[0]
+    loop_fps, extra = _loop_fps(stuck.frames, stuck.camera.fps)
     text = [
         "# Tracking speed: time / decode-only time with the same reader",
         "",
@@ -104,7 +126,9 @@ def main() -> None:
         markdown_table(table),
         "",
         f"In-memory frames: **{mem['track_fps']} frames/s** tracked on one core "
-        f"(all {mem['frames_tracked']} frames of the stuck-granule recording, background model included).",
+        f"(all {mem['frames_tracked']} frames of the stuck-granule recording, background model included); "
+        f"the frame loop alone ({extra} frames more: median over {REPEATS} interleaved pairs of the "
+        f"time of all {len(stuck.frames)} frames minus that of the first {HEAD_FRAMES}): **{loop_fps} frames/s**.",
         "",
         "For in-memory frames the 'decode' is a bare copy, so the ratio there only shows the "
         "tracker's own cost.",
