@@ -231,6 +231,15 @@ def scale_mismatches(drops: pd.DataFrame) -> list[str]:
             for _, row in off.iterrows()]
 
 
+def _crashed_row(path: Path, video: str, exc: BaseException) -> dict[str, Any]:
+    """The drops row of a recording whose worker died or whose task could not run at all."""
+    why = " ".join((str(exc) or type(exc).__name__).split())
+    return {"video": video, "path": str(path), "status": "error",
+            "error": f"{path}: the worker processing it failed ({type(exc).__name__}: {why}); "
+                     f"a native crash or lack of memory kills every task of its pool: re-run "
+                     f"(finished recordings are skipped), with --jobs 1 to see which one fails"}
+
+
 def order_columns(drops: pd.DataFrame) -> pd.DataFrame:
     """Leading result columns, then condition fields (sorted), then the trailing columns."""
     for name in LEADING_COLUMNS:
@@ -349,7 +358,11 @@ def process_recordings(
     if todo:
         with open_executor(jobs=jobs, scheduler=scheduler) as executor:
             tasks = [(str(recordings[i]), names[i], str(out), settings) for i in todo]
-            for j, row in run_tasks(process_one, tasks, executor=executor, progress=progress):
+            def crashed(j: int, exc: BaseException) -> dict[str, Any]:
+                return _crashed_row(recordings[todo[j]], names[todo[j]], exc)
+
+            for j, row in run_tasks(process_one, tasks, executor=executor, progress=progress,
+                                    on_error=crashed):
                 i = todo[j]
                 rows[i] = row
                 if row["status"] == "ok":

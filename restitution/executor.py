@@ -79,6 +79,7 @@ def run_tasks(
     executor: Executor,
     progress: bool | None = False,
     description: str = "recordings",
+    on_error: Callable[[int, BaseException], Any] | None = None,
 ) -> Iterator[tuple[int, Any]]:
     """Run ``func(*args)`` for every ``args`` in ``arguments`` and yield results as they finish.
 
@@ -86,7 +87,8 @@ def run_tasks(
     ----------
     func : callable
         A module-level function (it must pickle for process and cluster workers). It should
-        report failures in its return value; an exception it raises is re-raised here.
+        report failures in its return value; an exception it raises (or a worker process
+        that died under it) is re-raised here, unless ``on_error`` is given.
     arguments : sequence of tuple
         Positional arguments of each call.
     executor : concurrent.futures.Executor
@@ -95,6 +97,9 @@ def run_tasks(
         Show a tqdm progress bar on stderr; None: only when stderr is a terminal.
     description : str
         Label of the progress bar.
+    on_error : callable, optional
+        ``on_error(index, exception)`` gives the result of a call that raised, so one
+        crashed task does not end the others.
 
     Yields
     ------
@@ -102,7 +107,15 @@ def run_tasks(
         Index into ``arguments`` and the call's return value, in completion order.
     """
     futures = {executor.submit(func, *args): i for i, args in enumerate(arguments)}
-    with tqdm(total=len(futures), desc=description, unit="rec", disable=None if progress is None else not progress) as bar:
+    disable = None if progress is None else not progress
+    with tqdm(total=len(futures), desc=description, unit="rec", disable=disable) as bar:
         for future in as_completed(futures):
             bar.update(1)
-            yield futures[future], future.result()
+            index = futures[future]
+            try:
+                result = future.result()
+            except Exception as exc:
+                if on_error is None:
+                    raise
+                result = on_error(index, exc)
+            yield index, result

@@ -281,3 +281,31 @@ def test_run_without_condition_metadata_still_reports_the_measurements(good_reco
     assert (out / "stats.csv").is_file()
     assert (out / "report.html").is_file()  # was: run stopped at compare, no report at all
     assert pd.read_csv(out / "drops.csv")["status"].tolist() == ["ok"]
+
+
+def test_a_worker_process_that_dies_becomes_error_rows_not_a_traceback(
+        good_recording: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import multiprocessing
+    import os
+
+    import tracking.track
+
+    if multiprocessing.get_start_method() != "fork":
+        pytest.skip("the crash is injected by a patch that only forked workers inherit")
+    shutil.copy(good_recording, good_recording.with_name("crash.avi"))
+    shutil.copy(good_recording.with_suffix(".json"), good_recording.with_name("crash.json"))
+    real = tracking.track.track_recording
+
+    def crash_on_one(rec, **kwargs):
+        if rec.path.stem == "crash":
+            os._exit(1)  # like a segfault in a native library: the worker vanishes
+        return real(rec, **kwargs)
+
+    monkeypatch.setattr("tracking.track.track_recording", crash_on_one)
+    out = tmp_path / "results"
+    outcome = _invoke("process", good_recording.parent, "--out", out, "-j", "2", "--no-progress",
+                      "--no-figures")
+    _assert_clean_error(outcome, "crash: ", "the worker processing it failed", "--jobs 1")
+    drops = pd.read_csv(out / "drops.csv").set_index("video")
+    assert sorted(drops.index) == ["crash", "drop_000"]  # every recording has its row
+    assert drops.loc["crash", "status"] == "error"
