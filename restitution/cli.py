@@ -24,6 +24,10 @@ COMMANDS: dict[str, str] = {
 }
 
 
+#: where the -v count is kept in the click context (read when an unexpected error arrives)
+VERBOSITY_KEY = "wetimpact.verbosity"
+
+
 class LazyGroup(click.Group):
     """A click group that imports a sub-command's module only when it is used."""
 
@@ -37,11 +41,32 @@ class LazyGroup(click.Group):
         module_name, attribute = target.split(":")
         return getattr(importlib.import_module(module_name), attribute)
 
+    def invoke(self, ctx: click.Context):
+        """Run the sub-command; an error nobody anticipated becomes one line, not a traceback.
+
+        Expected problems are ClickExceptions raised by the commands. Anything else is a bug:
+        it is reported in one line that says so, and ``-vv`` shows the traceback.
+        """
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
+            raise
+        except Exception as exc:
+            if ctx.meta.get(VERBOSITY_KEY, 0) >= 2:
+                raise
+            text = " ".join((str(exc) or "no message").split())
+            raise click.ClickException(
+                f"unexpected {type(exc).__name__}: {text} (a wetimpact bug: please report it; "
+                "run with -vv to see the traceback)"
+            ) from exc
+
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="wetimpact")
-@click.option("-v", "--verbose", count=True, help="More log output (-v info, -vv debug).")
-def main(verbose: int) -> None:
+@click.option("-v", "--verbose", count=True,
+              help="More log output (-v info, -vv debug and tracebacks of unexpected errors).")
+@click.pass_context
+def main(ctx: click.Context, verbose: int) -> None:
     """Granules hitting a wet wall: track high-speed recordings, fit e_n, simulate the paper's model.
 
     \b
@@ -53,5 +78,6 @@ def main(verbose: int) -> None:
     or all four at once:
       wetimpact run recordings/ --out results/
     """
+    ctx.meta[VERBOSITY_KEY] = verbose
     level = logging.WARNING - 10 * min(verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
