@@ -52,6 +52,7 @@ def open_executor(*, jobs: int = 1, scheduler: str | None = None) -> Iterator[Ex
             raise ProcessError(
                 "--scheduler needs dask.distributed: pip install 'wetimpact[dask]'"
             ) from exc
+        _check_address(scheduler)
         try:
             client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -70,6 +71,19 @@ def open_executor(*, jobs: int = 1, scheduler: str | None = None) -> Iterator[Ex
         pool = ProcessPoolExecutor(max_workers=min(jobs, os.cpu_count() or jobs))
     with pool:
         yield pool
+
+
+def _check_address(scheduler: str) -> None:
+    """Reject a network address without host and port before dask tries it (a Client built on
+    one fails slowly and leaves a traceback behind at exit)."""
+    from distributed.comm import get_address_host_port, parse_address
+
+    try:
+        if parse_address(scheduler)[0] in ("tcp", "tls", "ws", "wss"):
+            get_address_host_port(scheduler)
+    except ValueError as exc:
+        raise ProcessError(f"--scheduler {scheduler!r} is not a scheduler address like "
+                           f"tcp://host:8786 ({exc})") from exc
 
 
 def run_tasks(

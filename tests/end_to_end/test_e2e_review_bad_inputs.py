@@ -309,3 +309,19 @@ def test_a_worker_process_that_dies_becomes_error_rows_not_a_traceback(
     drops = pd.read_csv(out / "drops.csv").set_index("video")
     assert sorted(drops.index) == ["crash", "drop_000"]  # every recording has its row
     assert drops.loc["crash", "status"] == "error"
+
+
+def test_a_malformed_scheduler_address_is_one_line_and_quick(good_recording: Path, tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    pytest.importorskip("distributed")
+    done = subprocess.run(
+        [sys.executable, "-c", "from restitution.cli import main; main()", "process",
+         str(good_recording), "--out", str(tmp_path / "results"), "--scheduler", "foo"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert done.returncode == 1
+    # was: the right message, then a 20 s wait and dask's Client.__del__ traceback at exit
+    assert done.stderr.strip() == ("Error: --scheduler 'foo' is not a scheduler address like "
+                                   "tcp://host:8786 (missing port number in address 'foo')")
