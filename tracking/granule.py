@@ -460,17 +460,21 @@ def _refined_fit(
     return CircleFit(row, col, radius, errs[0], errs[1], errs[2], n_used, rms, n_used / max(n_rays, 1), residuals)
 
 
-def coarse_find(norm: np.ndarray, *, max_row_px: float, stride: int = 4) -> tuple[float, float, float] | None:
+def coarse_find(
+    norm: np.ndarray, *, max_row_px: float, stride: int = 4, subsampled: bool = False,
+) -> tuple[float, float, float] | None:
     """Rough centre and radius of the largest dark blob above ``max_row_px``.
 
     Parameters
     ----------
     norm : ndarray, (rows, cols)
-        Background-normalised full frame.
+        Background-normalised full frame (or, with ``subsampled``, its ``[::stride, ::stride]``).
     max_row_px : float
-        Only rows above this (the film surface) are searched, px.
+        Only rows above this (the film surface) are searched, px of the full frame.
     stride : int
         Sub-sampling step; the result is good to about one ``stride``.
+    subsampled : bool
+        ``norm`` is already sub-sampled by ``stride`` (only those pixels were normalised).
 
     Returns
     -------
@@ -478,8 +482,12 @@ def coarse_find(norm: np.ndarray, *, max_row_px: float, stride: int = 4) -> tupl
         From the blob's bounding box (a bright specular core does not move it), px; None if no
         blob of at least 3 x 3 sub-sampled pixels is found.
     """
-    limit = int(max(min(max_row_px, norm.shape[0]), 0))
-    small = norm[:limit:stride, ::stride]
+    if subsampled:
+        limit = int(max(min(max_row_px, stride * norm.shape[0]), 0))
+        small = norm[: -(-limit // stride)]
+    else:
+        limit = int(max(min(max_row_px, norm.shape[0]), 0))
+        small = norm[:limit:stride, ::stride]
     mask = (small < 0.5).astype(np.uint8)
     n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if n < 2:

@@ -152,6 +152,9 @@ class TrackMeta:
     elapsed_s: float
 
 
+#: Sub-sampling step of the coarse search for the granule, px.
+_COARSE_STRIDE = 4
+
 #: A fit from at least this fraction of the rays saw the whole outline: it teaches the shape
 #: template (before the impact) and needs none.
 _WHOLE_ARC = 0.9
@@ -227,14 +230,19 @@ class _Loop:
     def normalised(self, frame: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
         """Background-normalised ROI, flicker removed (gain from a sparse grid of bright pixels,
         measured once per frame)."""
+        roi = frame[r0:r1, c0:c1].astype(np.float32)
+        roi *= self.inv_bg[r0:r1, c0:c1]
+        roi *= self.frame_inv_gain(frame)
+        return roi
+
+    def frame_inv_gain(self, frame: np.ndarray) -> np.float32:
+        """1 / lamp gain of the current frame (median over the sparse grid of bright pixels),
+        measured once per frame."""
         if self.gain_frame != self.frame_index:
             ref = frame.ravel()[self.ref_flat] if frame.flags.c_contiguous else frame[self.ref_rows, self.ref_cols]
             self.inv_gain = np.float32(1.0 / max(fast_median(ref * self.inv_ref, overwrite=True), 1e-6))
             self.gain_frame = self.frame_index
-        roi = frame[r0:r1, c0:c1].astype(np.float32)
-        roi *= self.inv_bg[r0:r1, c0:c1]
-        roi *= self.inv_gain
-        return roi
+        return self.inv_gain
 
     def predict(self) -> tuple[float, float, float] | None:
         if not self.history:
@@ -303,9 +311,12 @@ class _Loop:
         return abs(fit.radius_px - ref) <= max(2.0, 0.06 * ref)
 
     def coarse(self, frame: np.ndarray) -> tuple[float, float, float] | None:
-        rows, cols = self.access.shape
-        norm = self.normalised(frame, 0, rows, 0, cols)
-        found = coarse_find(norm, max_row_px=self.lines.surface_row_px - self.settings.film_margin_px)
+        # Only the pixels the coarse search looks at are normalised.
+        small = frame[::_COARSE_STRIDE, ::_COARSE_STRIDE].astype(np.float32)
+        small *= self.inv_bg[::_COARSE_STRIDE, ::_COARSE_STRIDE]
+        small *= self.frame_inv_gain(frame)
+        found = coarse_find(small, max_row_px=self.lines.surface_row_px - self.settings.film_margin_px,
+                            stride=_COARSE_STRIDE, subsampled=True)
         if found is None or found[2] < 4.0:
             return None
         return found

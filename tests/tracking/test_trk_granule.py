@@ -179,3 +179,18 @@ def test_shape_template_places_an_aspherical_outline():
                          shape_px=np.nan_to_num(whole.ray_residuals_px))
     assert np.hypot(plain.row_px - 60.0, plain.col_px - 55.0) > 0.1
     assert np.hypot(shaped.row_px - 60.0, shaped.col_px - 55.0) <= 0.03
+
+
+@pytest.mark.parametrize("max_row_px", [140.0, 101.0, 97.0])
+def test_coarse_find_on_a_subsampled_image_matches_the_full_one(max_row_px):
+    # The tracker normalises only every 4th pixel for the coarse search: the same blob must be
+    # found as from the whole image (identical numbers: the same pixels are looked at).
+    from tracking.granule import coarse_find
+
+    img = np.ones((203, 150), np.float32)
+    cv2.circle(img, (70, 80), 30, 0.1, -1)
+    img[150:] = 0.05  # a dark wall band below the search limits (the surface)
+    full = coarse_find(img, max_row_px=max_row_px)
+    small = coarse_find(img[::4, ::4].copy(), max_row_px=max_row_px, subsampled=True)
+    assert full is not None and small == full
+    assert full[0] == pytest.approx(80, abs=4) and full[1] == pytest.approx(70, abs=4)
