@@ -61,7 +61,7 @@ def _pool(processes: int) -> ProcessPoolExecutor:
 
 
 def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
-                processes: int = 2, progress: bool = False, desc: str = "impacts",
+                processes: int = 2, progress: bool | None = False, desc: str = "impacts",
                 min_parallel: int = MIN_PARALLEL) -> list[Any]:
     """Apply a chunk function to items on ``processes`` workers, keeping the order.
 
@@ -73,8 +73,8 @@ def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
     items : sequence
     processes : int
         Worker processes (>= 1); 1 or few items run in this process.
-    progress : bool
-        Show a tqdm progress bar.
+    progress : bool or None
+        Show a tqdm progress bar; None: only when stderr is a terminal.
     desc : str
         Progress-bar label.
     min_parallel : int
@@ -83,16 +83,17 @@ def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
     if processes < 1:
         raise ValueError(f"parameter `processes` = {processes!r} must be >= 1")
     items = list(items)
+    disable = None if progress is None else not progress  # tqdm: None = only on a terminal
     if processes == 1 or len(items) < min_parallel:
         out: list[Any] = []
-        for item in tqdm(items, desc=desc, disable=not progress, unit="item"):
+        for item in tqdm(items, desc=desc, disable=disable, unit="item"):
             out.extend(func([item]))
         return out
     n_chunks = min(len(items), processes * 8)
     bounds = np.linspace(0, len(items), n_chunks + 1).astype(int)
     chunks = [items[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
     results: list[list[Any]] = [[] for _ in chunks]
-    with _pool(processes) as pool, tqdm(total=len(items), desc=desc, disable=not progress,
+    with _pool(processes) as pool, tqdm(total=len(items), desc=desc, disable=disable,
                                         unit="item") as bar:
         futures = {pool.submit(func, chunk): i for i, chunk in enumerate(chunks)}
         for future in as_completed(futures):
@@ -103,7 +104,7 @@ def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
 
 
 def sweep(base: ImpactParams, grid: Mapping[str, Sequence[Any]], *, processes: int = 2,
-          progress: bool = False) -> pd.DataFrame:
+          progress: bool | None = False) -> pd.DataFrame:
     """Simulate every combination of the given parameter values.
 
     Parameters
@@ -115,8 +116,8 @@ def sweep(base: ImpactParams, grid: Mapping[str, Sequence[Any]], *, processes: i
         Cartesian product.
     processes : int
         Worker processes.
-    progress : bool
-        Show a progress bar.
+    progress : bool or None
+        Show a progress bar; None: only when stderr is a terminal.
 
     Returns
     -------
@@ -193,7 +194,7 @@ def _sticking_chunk(chunk: list[tuple[ImpactParams, float, float]]) -> list[floa
 
 def sticking_curve(base: ImpactParams, grid: Mapping[str, Sequence[Any]], *,
                    high_m: float = 5e-3, xtol_m: float = 0.1e-6, processes: int = 2,
-                   progress: bool = False) -> pd.DataFrame:
+                   progress: bool | None = False) -> pd.DataFrame:
     """h_st for every combination of parameter values (e.g. viscosity x velocity, Fig 9).
 
     Returns

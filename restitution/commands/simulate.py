@@ -212,7 +212,8 @@ def _print_human(result: Any) -> None:
     click.echo(f"solver: {s['nsteps']} steps, {s['nrejected']} rejected, {s['nfev']} evaluations")
 
 
-@click.group("simulate", invoke_without_command=True)
+@click.group("simulate", invoke_without_command=True,
+             short_help="The paper's force balance: one impact, sweeps, h_st.")
 @_model_options
 @click.option("--json", "as_json", is_flag=True, help="print the result as JSON")
 @click.pass_context
@@ -295,9 +296,11 @@ def _parse_vary(items: tuple[str, ...], base: Any) -> dict[str, list[float]]:
 @click.option("--processes", type=click.IntRange(1, 64), default=2, show_default=True,
               help="worker processes")
 @_params_file_option
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bar on stderr (default: only when stderr is a terminal).")
 @click.pass_obj
 def sweep_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path, processes: int,
-                  params_file: Path | None) -> None:
+                  params_file: Path | None, progress: bool | None) -> None:
     """Run a parameter sweep; write sweep.csv (SI columns) and Fig 11/12-style PNGs.
 
     The parameters not swept are the group's (the options before `sweep`); --params FILE
@@ -309,7 +312,7 @@ def sweep_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path, processes
     params = ctx.params if params_file is None else _resolve_params(ctx.changes, params_file)
     grid = _parse_vary(vary, params)
     try:
-        table = sweep(params, grid, processes=processes, progress=True)
+        table = sweep(params, grid, processes=processes, progress=progress)
     except ValueError as err:
         raise click.ClickException(str(err)) from err
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -341,10 +344,12 @@ def sweep_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path, processes
 @click.option("--processes", type=click.IntRange(1, 64), default=2, show_default=True,
               help="worker processes")
 @_params_file_option
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bar on stderr (default: only when stderr is a terminal).")
 @click.pass_obj
 def sticking_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path | None,
                      max_layer_um: float, tol_um: float, processes: int,
-                     params_file: Path | None) -> None:
+                     params_file: Path | None, progress: bool | None) -> None:
     """Sticking thickness h_st (thinnest film the granule sticks on), paper Fig 9.
 
     The fixed parameters are the group's (the options before `sticking`); --params FILE
@@ -366,7 +371,7 @@ def sticking_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path | None,
                                        f"(0, {high:g}]")
     try:
         table = sticking_curve(params, grid, high_m=max_layer_um * 1e-6,
-                               xtol_m=tol_um * 1e-6, processes=processes, progress=True)
+                               xtol_m=tol_um * 1e-6, processes=processes, progress=progress)
     except ValueError as err:
         raise click.ClickException(str(err)) from err
     if out_dir is not None:
