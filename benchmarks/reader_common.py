@@ -9,9 +9,9 @@ import pandas as pd
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
-# The writers of tests/tracking/io_files.py are written from the format specs, not from the
+# The writers of tests/test_tracking/io_files.py are written from the format specs, not from the
 # readers; the benchmarks reuse them instead of keeping a second copy.
-sys.path.insert(0, str(HERE.parent / "tests" / "tracking"))
+sys.path.insert(0, str(HERE.parent / "tests" / "test_tracking"))
 
 
 def markdown_table(table: pd.DataFrame) -> str:

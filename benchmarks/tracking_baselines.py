@@ -9,7 +9,7 @@
 (c) ours: tracking.track.track_recording on the whole recording (background model, scene lines
     and the bridge included in its time).
 
-Frames: two kinematic drops of tests/tracking/trk_scenes (wet, seeds 0 and 1) and one drop of
+Frames: two kinematic drops of tests/test_tracking/trk_scenes (wet, seeds 0 and 1) and one drop of
 the simulator (render_drop, 500 um film: a wide bridge). Errors are against the camera's truth,
 split into free flight (phase "approach") and in the film / with the bridge.
 
@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from reader_common import RESULTS, markdown_table  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "tracking"))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "test_tracking"))
 from trk_scenes import rendered  # noqa: E402
 
 from simulate.camera import render_drop  # noqa: E402
@@ -132,7 +132,7 @@ def main() -> None:
     text = [
         "# Granule centre: threshold + moments vs trackpy.locate vs ours",
         "",
-        "Same synthetic frames (two kinematic wet drops of `tests/tracking/trk_scenes.py`, one "
+        "Same synthetic frames (two kinematic wet drops of `tests/test_tracking/trk_scenes.py`, one "
         "`render_drop` drop on a 500 um film), error against the camera's truth, one run "
         "(`python benchmarks/tracking_baselines.py`). Our time is the whole `track_recording` per "
         "analysed frame (background, scene lines, bridge included); the baselines' times are "

@@ -17,7 +17,7 @@ import pstats
 import time
 from collections import defaultdict
 
-from reader_common import RESULTS  # noqa: F401  (puts tests/tracking on sys.path)
+from reader_common import RESULTS  # noqa: F401  (puts tests/test_tracking on sys.path)
 from trk_scenes import rendered  # noqa: E402
 
 import tracking.track as track_module  # noqa: E402

@@ -35,7 +35,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from reader_common import RESULTS, markdown_table  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "tracking"))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "test_tracking"))
 from trk_scenes import CAMERA, rendered  # noqa: E402
 
 from simulate.camera import write_drop  # noqa: E402

@@ -6,7 +6,7 @@ the network), so it opens the same offline, in a mail attachment or from an arch
 
 The small inline script only *checks* the page: it records JavaScript errors and, once the
 page has loaded, writes into ``#render-status`` how many figures decoded. A headless-browser
-test (``tests/restitution/test_cmp_report_browser.py``) reads that element back.
+test (``tests/test_restitution/test_cmp_report_browser.py``) reads that element back.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@
 :mod:`simulate.forces` (the energy ledger needs them one by one, on arrays). Calling five
 of them per right-hand side evaluation costs 3-6 µs in Python; the closures here evaluate
 the same sums in one function with the constants bound (0.5-1.5 µs). They are the same
-formulas, rearranged for floats; ``tests/simulate/test_sim_fused.py`` checks that they
+formulas, rearranged for floats; ``tests/test_simulate/test_sim_fused.py`` checks that they
 agree with the sum of the per-force functions to rounding on every segment.
 """
 

@@ -22,8 +22,8 @@ from click.testing import CliRunner
 
 from restitution.cli import main
 
-# the headless-browser helper of the report tests lives beside them (tests/restitution/)
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "restitution"))
+# the headless-browser helper of the report tests lives beside them (tests/test_restitution/)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test_restitution"))
 from cmp_helpers import browser_render_status, chromium_path  # noqa: E402
 
 #: per-drop truth written by the synthetic camera beside each recording
