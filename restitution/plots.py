@@ -81,7 +81,7 @@ def save_velocity_curve(kin: Kinematics, fit: ImpactFit, path: Path, *, title: s
     return _save(fig, path)
 
 
-def _key_frames(track: pd.DataFrame, meta: TrackMeta, fit: ImpactFit) -> list[int]:
+def _key_frames(track: pd.DataFrame, fit: ImpactFit) -> list[int]:
     """Positions in ``track`` of the frames worth seeing: approach, contact, deepest, rupture, rebound."""
     ok = track[track["quality"] != "lost"]
     if ok.empty:
@@ -127,7 +127,7 @@ def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit:
     import cv2
 
     tiles = []
-    for i in _key_frames(track, meta, fit):
+    for i in _key_frames(track, fit):
         row = track.loc[i]
         image = np.asarray(frames[int(row["frame"])], dtype=float)
         image = np.clip(255.0 * image / max(float(image.max()), 1.0), 0, 255).astype(np.uint8)
