@@ -170,7 +170,7 @@ class SceneRenderer:
         if camera.pixel_gain_sd > 0:  # fixed-pattern (PRNU) gain of the sensor's pixels
             gain = 1.0 + camera.pixel_gain_sd * rng.standard_normal((camera.rows, camera.cols))
             self.illumination = (self.illumination * gain).astype(np.float32)
-        self._wall_factor = self._wall(rows, cols, rng)
+        self._wall_factor = self._wall(rows, rng)
         self._dust = self._dust_specks(rows, cols, rng)
         flat_film = self._film_factor(rows, np.zeros_like(cols))
         self.static = (flat_film * self._wall_factor * self._dust).astype(np.float32)
@@ -191,7 +191,7 @@ class SceneRenderer:
         radial = 1.0 - c.vignetting * ((rows - r0) ** 2 + (cols - c0) ** 2) / (r0**2 + c0**2)
         return (c.background_level * linear * radial).astype(np.float32)
 
-    def _wall(self, rows: np.ndarray, cols: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _wall(self, rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         c = self.camera
         texture = rng.standard_normal((c.rows, c.cols)).astype(np.float32)
         texture = cv2.GaussianBlur(texture, (0, 0), sigmaX=5.0, sigmaY=1.2)
