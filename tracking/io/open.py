@@ -146,11 +146,8 @@ def is_image_folder(folder: Path) -> bool:
     images = numbered_images(folder)
     if len(images) < 2:
         return False
-    others = [
-        p for p in folder.iterdir()
-        if p.is_file() and is_recording_file(p) and p not in set(images)
-    ]
-    if others:
+    frames = set(images)
+    if any(p.is_file() and is_recording_file(p) and p not in frames for p in folder.iterdir()):
         return False
     if images[0].suffix.lower() == ".png":
         return True
