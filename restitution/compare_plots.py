@@ -2,7 +2,9 @@
 
 Every function draws one figure from tables (or one simulation result) and writes a PNG;
 none runs a simulation itself except :func:`plot_bridge_forces`, which needs the force
-model along a trajectory. Axes are in lab units (mm, ms, m/s, uJ).
+model along a trajectory. Axes are in lab units (mm, ms, m/s, uJ). As in
+:mod:`restitution.plots`, only the object-oriented matplotlib API is used (no pyplot, no
+global backend switch) and every file is written atomically.
 """
 
 from __future__ import annotations
@@ -11,14 +13,13 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from restitution.compare import CURVE_GROUP_COLUMNS  # noqa: E402
+from restitution.compare import CURVE_GROUP_COLUMNS
+from restitution.outputs import atomic_write
 
 if TYPE_CHECKING:
     from simulate.results import SimulationResult
@@ -33,14 +34,10 @@ OVERLAY_MARGIN = 0.25
 OVERLAY_MIN_MARGIN_S = 1e-3
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp, dpi=DPI, bbox_inches="tight")
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+def _save(fig: Figure, path: Path) -> Path:
+    FigureCanvasAgg(fig)
+    return atomic_write(Path(path), lambda tmp: fig.savefig(tmp, dpi=DPI, bbox_inches="tight",
+                                                             format="png"))
 
 
 def _curve_label(frame: pd.DataFrame) -> str:
@@ -70,7 +67,8 @@ def plot_e_n_vs_layer(table: pd.DataFrame, sweeps: pd.DataFrame, path: Path) -> 
     -------
     Path
     """
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(6.4, 4.4))
+    ax = fig.subplots()
     group_columns = [c for c in CURVE_GROUP_COLUMNS if c in sweeps.columns and c in table.columns]
     for i, (_, frame) in enumerate(sweeps.groupby("curve", sort=True)):
         color = f"C{i}"
@@ -123,7 +121,8 @@ def plot_energy_vs_layer(sweep: pd.DataFrame, path: Path) -> Path:
     """
     sweep = sweep.sort_values("layer_thickness_mm")
     h_um = sweep["layer_thickness_mm"].to_numpy() * 1e3
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(6.4, 4.4))
+    ax = fig.subplots()
     ax.plot(h_um, sweep["e_kin_j"] * 1e6, "k-", lw=2, label="$E_{kin}$ at the film surface")
     energy_columns = [c for c in sweep.columns if c.startswith("energy_") and c.endswith("_j")
                       and np.nanmax(np.abs(sweep[c].fillna(0.0))) > 0]
@@ -177,7 +176,8 @@ def plot_drop_overlay(measured: pd.DataFrame, result: SimulationResult, *, t_imp
     t_rel_s = measured["t_s"] - t_impact_s
     margin_s = max(OVERLAY_MARGIN * span_s, OVERLAY_MIN_MARGIN_S)
     measured = measured[(t_rel_s >= -margin_s) & (t_rel_s <= span_s + margin_s)]
-    fig, (ax_x, ax_v) = plt.subplots(1, 2, figsize=(9.0, 3.6))
+    fig = Figure(figsize=(9.0, 3.6))
+    ax_x, ax_v = fig.subplots(1, 2)
     t_ms = (measured["t_s"] - t_impact_s) * 1e3
     ax_x.plot(t_ms, measured["x_m"] * 1e3, ".", ms=3, color="C0", label="measured")
     ax_x.plot(sim["t_s"] * 1e3, sim["x_m"] * 1e3, "-", color="C3", label="simulated")
@@ -253,7 +253,8 @@ def plot_bridge_forces(result: SimulationResult, path: Path) -> Path:
     """
     params = result.params
     forces = bridge_forces(result)
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(6.4, 4.4))
+    ax = fig.subplots()
     if forces.empty:
         ax.text(0.5, 0.5, "no liquid bridge in this simulation (dry or stuck)",
                 ha="center", va="center", transform=ax.transAxes)
