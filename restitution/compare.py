@@ -24,7 +24,7 @@ import pandas as pd
 
 from restitution.batch import condition_columns as batch_condition_columns
 from restitution.errors import RestitutionError
-from restitution.outputs import write_json, write_table
+from restitution.outputs import read_csv_table, write_json, write_table
 from restitution.stats import no_good_drops
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
@@ -115,10 +115,7 @@ def read_run_tables(run_dir: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
 def _read_table(path: Path, required: Sequence[str], producer: str) -> pd.DataFrame:
     if not path.is_file():
         raise CompareError(f"{path}: not found; run `{producer}` into this folder first")
-    try:
-        table = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise CompareError(f"{path}: not a readable CSV table ({exc})") from exc
+    table = read_csv_table(path, CompareError)
     missing = [c for c in required if c not in table.columns]
     if missing:
         raise CompareError(f"{path}: missing column(s) {', '.join(missing)}")

@@ -1,4 +1,4 @@
-"""Output files of a batch run: atomic writes and the skip-unchanged cache.
+"""Output files of a batch run: atomic writes, reading tables back, and the skip-unchanged cache.
 
 Every file is written to a temporary name in its destination folder and then moved into
 place with :func:`os.replace`, so a crash or a parallel reader never sees half a file.
@@ -83,6 +83,26 @@ def write_table(path: Path, table: pd.DataFrame) -> Path:
     if path.suffix == ".parquet":
         return atomic_write(path, lambda tmp: table.to_parquet(tmp, index=False))
     return atomic_write(path, lambda tmp: table.to_csv(tmp, index=False))
+
+
+def read_csv_table(path: Path, error: type[Exception]) -> pd.DataFrame:
+    """Read a CSV table of a results folder; a file that is not one raises ``error``.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.csv`` file (its existence is the caller's check).
+    error : type of Exception
+        Raised, with a message naming ``path``, when the file is empty, not CSV or not text.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    try:
+        return pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise error(f"{path}: not a readable CSV table ({exc})") from exc
 
 
 def _jsonable(value: Any) -> Any:

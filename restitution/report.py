@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from restitution.errors import RestitutionError
-from restitution.outputs import write_text
+from restitution.outputs import read_csv_table, write_text
 from restitution.report_template import FIGURE, PAGE, SECTION
 
 #: width in px of the per-drop thumbnails embedded in the report
@@ -118,10 +118,7 @@ def collect_report_inputs(run_dir: str | Path) -> ReportInputs:
     for name in ("compare", "stats", "drops"):
         path = run_dir / f"{name}.csv"
         if path.is_file():
-            try:
-                tables[name] = pd.read_csv(path)
-            except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-                raise ReportError(f"{path}: not a readable CSV table ({exc})") from exc
+            tables[name] = read_csv_table(path, ReportError)
     settings = {}
     for name in ("run", "compare"):
         path = run_dir / f"{name}.json"
