@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from restitution.batch import condition_columns as batch_condition_columns
-from restitution.errors import RestitutionError
+from restitution.errors import CompareError
 from restitution.outputs import read_csv_table, write_json, write_table
 from restitution.stats import no_good_drops
 from simulate.integrate import simulate_impact
@@ -58,10 +58,6 @@ COMPARE_COLUMNS = (
 
 #: ``ImpactParams -> SimulationResult``; :func:`simulate.integrate.simulate_impact` by default
 Simulator = Callable[[ImpactParams], "SimulationResult"]
-
-
-class CompareError(RestitutionError):
-    """The results folder cannot be compared (missing table, missing column, no condition)."""
 
 
 @dataclass(frozen=True)

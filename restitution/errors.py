@@ -21,3 +21,11 @@ class ProcessError(RestitutionError):
 
 class StatsError(RestitutionError, ValueError):
     """A drops table cannot be summarised (missing, unreadable, lacking columns, bad grouping)."""
+
+
+class CompareError(RestitutionError):
+    """The results folder cannot be compared (missing table, missing column, no condition)."""
+
+
+class ReportError(RestitutionError):
+    """The results folder holds nothing a report could be made of."""

@@ -31,7 +31,8 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from restitution.compare import CompareError, Simulator, params_for_condition
+from restitution.compare import Simulator, params_for_condition
+from restitution.errors import CompareError
 from restitution.outputs import write_json
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams

@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from restitution.errors import RestitutionError
+from restitution.errors import ReportError
 from restitution.outputs import read_csv_table, write_text
 from restitution.report_template import FIGURE, PAGE, SECTION
 
@@ -62,10 +62,6 @@ DROP_COLUMNS = (
     "video", "status", "e_n", "e_n_err", "v_impact_m_s", "v_rebound_m_s", "stuck",
     "t_rupture_ms", "rupture_height_mm", "layer_thickness_mm", "viscosity_mPas", "error",
 )
-
-
-class ReportError(RestitutionError):
-    """The results folder holds nothing a report could be made of."""
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,8 @@ def report(run_dir: Path, output: Path | None, title: str | None) -> None:
       wetimpact report results/
       wetimpact report results/ -o h200um_series.html --title "h_s = 200 um series"
     """
-    from restitution.report import ReportError, write_report
+    from restitution.errors import ReportError
+    from restitution.report import write_report
 
     try:
         path = write_report(run_dir, output, title=title)
