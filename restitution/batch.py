@@ -26,6 +26,7 @@ from restitution.executor import open_executor, run_tasks
 from restitution.fit import FitSettings, fit_impact
 from restitution.kinematics import to_physical
 from restitution.outputs import (
+    distribution_version,
     input_key,
     load_cached_row,
     package_version,
@@ -258,14 +259,11 @@ def condition_columns(drops: pd.DataFrame) -> list[str]:
 def _versions() -> dict[str, str]:
     """Versions of Python and the libraries that shape the numbers (for run.json)."""
     import platform
-    from importlib.metadata import PackageNotFoundError, version
 
     found = {"python": platform.python_version()}
     for name in ("numpy", "pandas", "scipy", "opencv-python-headless", "matplotlib", "dask", "pyarrow"):
-        try:
-            found[name] = version(name)
-        except PackageNotFoundError:
-            continue
+        if installed := distribution_version(name, missing=""):
+            found[name] = installed
     return found
 
 

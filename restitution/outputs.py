@@ -24,12 +24,17 @@ import pandas as pd
 CACHE_DIR = "cache"
 
 
+def distribution_version(name: str, missing: str = "unknown") -> str:
+    """Installed version of the distribution ``name``, or ``missing`` when it is not installed."""
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return missing
+
+
 def package_version() -> str:
     """Installed wetimpact version, or ``"unknown"``."""
-    try:
-        return version("wetimpact")
-    except PackageNotFoundError:
-        return "unknown"
+    return distribution_version("wetimpact")
 
 
 def _current_umask() -> int:

@@ -26,7 +26,6 @@ from __future__ import annotations
 import base64
 import datetime as _dt
 import html
-import importlib.metadata
 import json
 import math
 import platform
@@ -38,7 +37,7 @@ import numpy as np
 import pandas as pd
 
 from restitution.errors import ReportError
-from restitution.outputs import read_csv_table, write_text
+from restitution.outputs import distribution_version, read_csv_table, write_text
 from restitution.report_template import FIGURE, PAGE, SECTION
 
 #: width in px of the per-drop thumbnails embedded in the report
@@ -186,7 +185,7 @@ def render_report(inputs: ReportInputs, *, title: str | None = None) -> str:
     ]
     return PAGE.substitute(
         title=html.escape(title),
-        version=html.escape(_version("wetimpact")),
+        version=html.escape(distribution_version("wetimpact", missing="not installed")),
         generated=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         run_dir=html.escape(str(inputs.run_dir)),
         sections="\n".join(sections),
@@ -360,7 +359,8 @@ def _settings_body(inputs: ReportInputs) -> str:
         text = html.escape(json.dumps(content, indent=2, sort_keys=True, default=str), quote=False)
         parts.append(f"<h3>{name}.json</h3><pre>{text}</pre>")
     versions = {"python": platform.python_version(), "platform": platform.platform()}
-    versions.update({name: _version(name) for name in REPORTED_PACKAGES})
+    versions.update({name: distribution_version(name, missing="not installed")
+                     for name in REPORTED_PACKAGES})
     rows = "".join(f"<tr><th class=\"text\">{html.escape(k)}</th>"
                    f"<td class=\"text\">{html.escape(v)}</td></tr>" for k, v in versions.items())
     parts.append(f"<h3>Software used for this report</h3><table>{rows}</table>")
@@ -410,10 +410,3 @@ def _thumbnail_png(data: bytes, path: Path) -> bytes:
     if not ok:
         raise ReportError(f"{path}: could not re-encode the thumbnail")
     return encoded.tobytes()
-
-
-def _version(distribution: str) -> str:
-    try:
-        return importlib.metadata.version(distribution)
-    except importlib.metadata.PackageNotFoundError:
-        return "not installed"
