@@ -224,6 +224,15 @@ def _json_ready(mapping: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _write_json(path: Path, mapping: dict[str, Any]) -> None:
+    path.write_text(json.dumps(_json_ready(mapping), indent=2) + "\n")
+
+
+def _check_format(fmt: str) -> None:
+    if fmt not in SUFFIXES:
+        raise ValueError(f"fmt = {fmt!r}: must be one of {sorted(SUFFIXES)}")
+
+
 def write_drop(drop: RenderedDrop, stem_path: str | Path, fmt: str = "avi") -> Path:
     """Write a rendered drop: the recording, its sidecar and its ground truth.
 
@@ -244,8 +253,7 @@ def write_drop(drop: RenderedDrop, stem_path: str | Path, fmt: str = "avi") -> P
     Path
         The recording file.
     """
-    if fmt not in SUFFIXES:
-        raise ValueError(f"fmt = {fmt!r}: must be one of {sorted(SUFFIXES)}")
+    _check_format(fmt)
     stem = Path(stem_path)
     if not stem.parent.is_dir():
         raise ValueError(f"{stem.parent}: output folder does not exist")
@@ -258,10 +266,8 @@ def write_drop(drop: RenderedDrop, stem_path: str | Path, fmt: str = "avi") -> P
     else:
         write_mraw(drop.frames, path, fps=camera.fps, exposure_s=camera.exposure_s,
                    bit_depth=camera.bit_depth)
-    stem.with_name(stem.name + ".json").write_text(
-        json.dumps(_json_ready(drop.sidecar), indent=2) + "\n")
-    stem.with_name(stem.name + ".truth.json").write_text(
-        json.dumps(_json_ready(drop.summary), indent=2) + "\n")
+    _write_json(stem.with_name(stem.name + ".json"), drop.sidecar)
+    _write_json(stem.with_name(stem.name + ".truth.json"), drop.summary)
     drop.truth.to_csv(stem.with_name(stem.name + ".truth.csv"), index=False)
     return path
 
@@ -307,12 +313,10 @@ def render_batch(params: ImpactParams, n_drops: int, out_dir: str | Path,
         raise ValueError(f"n_drops = {n_drops!r}: must be an integer >= 1")
     if not (isinstance(jobs, int) and jobs >= 1):
         raise ValueError(f"jobs = {jobs!r}: must be an integer >= 1")
-    if fmt not in SUFFIXES:
-        raise ValueError(f"fmt = {fmt!r}: must be one of {sorted(SUFFIXES)}")
+    _check_format(fmt)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "experiment.json").write_text(
-        json.dumps(_json_ready(sidecar_for(params, camera)), indent=2) + "\n")
+    _write_json(out / "experiment.json", sidecar_for(params, camera))
     tasks = [(params, scatter, camera, fmt, seed, k, out) for k in range(n_drops)]
     if jobs == 1:
         rows = []
