@@ -30,8 +30,7 @@ import pandas as pd
 from restitution.errors import FitError
 from restitution.kinematics import Kinematics
 from restitution.uncertainty import propagate, ratio_error, window_spread
-
-STANDARD_GRAVITY_M_S2 = 9.80665
+from simulate.params import STANDARD_GRAVITY_M_S2
 
 #: a rise of this many surface margins above the deepest point so far marks the rebound
 _REVERSAL_DEPTH = 10.0

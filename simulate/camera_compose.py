@@ -27,6 +27,7 @@ import pandas as pd
 from simulate.camera_render import Instants, SceneGeometry, SceneRenderer
 from simulate.camera_settings import CameraSettings
 from simulate.camera_timeline import DropTimeline, ImpactMotion
+from simulate.params import STANDARD_GRAVITY_M_S2
 
 #: per-frame ground-truth columns (docs/CONTRACTS.md section 3), then the centre in mm, the
 #: centre averaged over the exposure, the length of its path during the exposure and the
@@ -63,7 +64,7 @@ class DropSpec:
     v_impact_m_s: float
     col_offset_m: float = 0.0
     horizontal_velocity_m_s: float = 0.0
-    gravity_m_s2: float = 9.80665
+    gravity_m_s2: float = STANDARD_GRAVITY_M_S2
     surface_tension_n_m: float = 43.6e-3
     liquid_density_kg_m3: float = 1000.0
     viscosity_pa_s: float = 4.5e-3
