@@ -480,7 +480,8 @@ def _contact(fit: FlightFit) -> tuple[float, float, float]:
     return tc, speed(fit.params), propagate(speed, fit.params, fit.cov)
 
 
-def _single(kin: Kinematics, s: FitSettings) -> ImpactFit:
+def _fit_once(kin: Kinematics, s: FitSettings) -> ImpactFit:
+    """One fit of the drop with one set of windows (fit_impact repeats it over the variants)."""
     win = _select_windows(kin, s)
     t, x, err = _columns(kin, win.approach)
     approach = fit_flight(t, x, err, t_ref_s=float(t[-1]), settings=s)
@@ -559,7 +560,7 @@ def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> Impact
         :attr:`FitSettings.margin_factor`.
     """
     try:
-        nominal = _single(kin, settings)
+        nominal = _fit_once(kin, settings)
     except FitError as exc:
         return ImpactFit.failed(str(exc))
     if nominal.stuck:
@@ -567,7 +568,7 @@ def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> Impact
     values = []
     for variant in _variants(settings):
         try:
-            values.append(_single(kin, variant).e_n)
+            values.append(_fit_once(kin, variant).e_n)
         except FitError:
             continue
     spread = window_spread(nominal.e_n, values)
