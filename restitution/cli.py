@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+from typing import Any
 
 import click
 
@@ -32,16 +33,18 @@ class LazyGroup(click.Group):
     """A click group that imports a sub-command's module only when it is used."""
 
     def list_commands(self, ctx: click.Context) -> list[str]:
+        """Names of the sub-commands, sorted (without importing any of them)."""
         return sorted(COMMANDS)
 
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        """The sub-command ``cmd_name``, its module imported now; None for an unknown name."""
         target = COMMANDS.get(cmd_name)
         if target is None:
             return None
         module_name, attribute = target.split(":")
         return getattr(importlib.import_module(module_name), attribute)
 
-    def invoke(self, ctx: click.Context):
+    def invoke(self, ctx: click.Context) -> Any:
         """Run the sub-command; an error nobody anticipated becomes one line, not a traceback.
 
         Expected problems are ClickExceptions raised by the commands. Anything else is a bug:
