@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -58,9 +59,9 @@ class DropTimeline:
     v_impact_m_s: float
     gravity_m_s2: float
 
-    @property
+    @cached_property
     def end_state(self) -> tuple[float, float]:
-        """x (m) and v (m/s) at the end of the simulated span."""
+        """x (m) and v (m/s) at the end of the simulated span (evaluated once per timeline)."""
         x_end, v_end = np.asarray(self.motion.sol(np.array([self.motion.t_end_s])))[:, 0]
         return float(x_end), float(v_end)
 
