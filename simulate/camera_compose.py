@@ -252,16 +252,20 @@ def _path_px(composer: _Composer, t_mid: float, camera: CameraSettings) -> float
     return float(np.sum(np.hypot(np.diff(composer.row_of(x)), np.diff(composer.col_of(probes)))))
 
 
-def _exposure_offsets(composer: _Composer, t_mid: float, camera: CameraSettings) -> np.ndarray:
+def _offsets_for_path(path_px: float, camera: CameraSettings) -> np.ndarray:
     """Instants (s, relative to mid-exposure) spread evenly over the exposure.
 
-    Their number keeps the granule's path between two instants below ``blur_step_px`` (the
-    path is probed at 9 instants, so a bounce inside the exposure counts); a granule at rest
-    is exposed at one instant.
+    Their number keeps the granule's path between two instants below ``blur_step_px``
+    (``path_px`` from :func:`_path_px`, probed at 9 instants, so a bounce inside the
+    exposure counts); a granule at rest is exposed at one instant.
     """
-    move = _path_px(composer, t_mid, camera)
-    n = min(max(math.ceil(move / camera.blur_step_px), 1), MAX_EXPOSURE_INSTANTS)
+    n = min(max(math.ceil(path_px / camera.blur_step_px), 1), MAX_EXPOSURE_INSTANTS)
     return ((np.arange(n) + 0.5) / n - 0.5) * camera.exposure_s
+
+
+def _exposure_offsets(composer: _Composer, t_mid: float, camera: CameraSettings) -> np.ndarray:
+    """:func:`_offsets_for_path` of the exposure centred on simulator time ``t_mid`` (s)."""
+    return _offsets_for_path(_path_px(composer, t_mid, camera), camera)
 
 
 def render_motion(motion: ImpactMotion, spec: DropSpec, camera: CameraSettings = CameraSettings(),
@@ -309,9 +313,13 @@ def render_motion(motion: ImpactMotion, spec: DropSpec, camera: CameraSettings =
     dtype = np.uint8 if camera.bit_depth == 8 else np.uint16
     frames = np.empty((n_frames, camera.rows, camera.cols), dtype=dtype)
     previous: tuple[Instants, np.ndarray] | None = None
+    blur_px = np.empty(n_frames)
+    exposures = []  # the instants of every frame's exposure, simulator time (s)
     for i in range(n_frames):
         t_mid = t0 + i / camera.fps
-        instants = composer.instants(t_mid + _exposure_offsets(composer, t_mid, camera))
+        blur_px[i] = _path_px(composer, t_mid, camera)
+        exposures.append(t_mid + _offsets_for_path(blur_px[i], camera))
+        instants = composer.instants(exposures[i])
         if previous is not None and _same_instants(previous[0], instants):
             transmission = previous[1]  # a granule at rest: only the sensor noise changes
         else:
@@ -320,7 +328,7 @@ def render_motion(motion: ImpactMotion, spec: DropSpec, camera: CameraSettings =
         frames[i] = renderer.expose(transmission, i / camera.fps, flicker_phase, rng)
         if progress is not None:
             progress()
-    truth = _truth_table(timeline, composer, t0, n_frames, camera)
+    truth = _truth_table(timeline, composer, t0, exposures, blur_px, camera)
     summary = _summary(motion, geometry, camera, t0, seed)
     return RenderedDrop(frames=frames, truth=truth, summary=summary, camera=camera)
 
@@ -352,22 +360,24 @@ def line_row_at_centre(camera: CameraSettings, scene_row: float) -> float:
     return r0 + (scene_row - r0) / math.cos(camera.tilt_rad)
 
 
-def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float, n_frames: int,
+def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float,
+                 exposures: list[np.ndarray], blur_px: np.ndarray,
                  camera: CameraSettings) -> pd.DataFrame:
+    """Per-frame truth; ``exposures`` and ``blur_px`` are each frame's exposure instants and
+    centre path length, as the frames were rendered with them."""
+    n_frames = len(exposures)
     t_sim = t0 + np.arange(n_frames) / camera.fps
     x, v = timeline.state(t_sim)
     s = composer.instants(t_sim)
     row, col = scene_to_image(camera, composer.row_of(x), composer.col_of(t_sim))
     bridge = np.isfinite(s.neck_radius_px)
     neck_row, _ = scene_to_image(camera, composer.g.surface_row_px - s.neck_height_px, s.col_px)
-    mean_row, mean_col, blur = np.empty(n_frames), np.empty(n_frames), np.empty(n_frames)
-    for i, t_mid in enumerate(t_sim):
-        t_exposure = t_mid + _exposure_offsets(composer, t_mid, camera)
+    mean_row, mean_col = np.empty(n_frames), np.empty(n_frames)
+    for i, t_exposure in enumerate(exposures):
         x_exposure, _ = timeline.state(t_exposure)
         rows_i, cols_i = scene_to_image(camera, composer.row_of(x_exposure),
                                         composer.col_of(t_exposure))
         mean_row[i], mean_col[i] = rows_i.mean(), cols_i.mean()
-        blur[i] = _path_px(composer, t_mid, camera)
     return pd.DataFrame({
         "frame": np.arange(n_frames),
         "t_s": np.arange(n_frames) / camera.fps,
@@ -384,7 +394,7 @@ def _truth_table(timeline: DropTimeline, composer: _Composer, t0: float, n_frame
         "col_mm": col * camera.mm_per_px,
         "row_mean_px": mean_row,
         "col_mean_px": mean_col,
-        "blur_px": blur,
+        "blur_px": blur_px,
         "neck_model_px": np.where(bridge, 2.0 * timeline.neck_radius_m(t_sim) / camera.m_per_px,
                                   np.nan),
     }, columns=list(TRUTH_COLUMNS))
