@@ -25,7 +25,7 @@ import pandas as pd
 from restitution.batch import condition_columns as batch_condition_columns
 from restitution.errors import CompareError
 from restitution.outputs import read_csv_table, write_json, write_table
-from restitution.stats import no_good_drops
+from restitution.stats import condition_groups, no_good_drops
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 from simulate.sweep import sticking_thickness
@@ -397,12 +397,8 @@ def layer_sweeps(table: pd.DataFrame, settings: CompareSettings, *, n_points: in
     group_columns = [c for c in CURVE_GROUP_COLUMNS if c in table.columns]
     wet = table[table["layer_thickness_mm"] > 0]
     curves_of = wet if len(wet) else table  # a dry wall has no liquid: it starts every curve
-    groups = (curves_of.groupby(group_columns, dropna=False, sort=True) if group_columns
-              else [((), curves_of)])
     rows = []
-    for curve, (key, group) in enumerate(groups):
-        key = key if isinstance(key, tuple) else (key,)
-        condition = dict(zip(group_columns, key))
+    for curve, (condition, group) in enumerate(condition_groups(curves_of, group_columns)):
         heights = group[["layer_thickness_mm", "rupture_height_mm"]].dropna().sort_values(
             "layer_thickness_mm")
 

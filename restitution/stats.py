@@ -10,9 +10,10 @@ Wilson score interval, which stays inside [0, 1] for 0 or n stuck drops.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -131,6 +132,28 @@ def _summary(group: pd.DataFrame) -> dict[str, object]:
     }
 
 
+def condition_groups(table: pd.DataFrame, keys: Sequence[str]) -> Iterator[tuple[dict[str, Any], pd.DataFrame]]:
+    """The rows of ``table`` per combination of the ``keys`` columns, NaN being a value.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A drops, stats or compare table.
+    keys : sequence of str
+        Columns to group by, all in ``table``; none: one group of every row.
+
+    Yields
+    ------
+    (dict, pandas.DataFrame)
+        ``{column: value}`` of the group, and its rows; groups sorted by their values.
+    """
+    if not keys:
+        yield {}, table
+        return
+    for values, group in table.groupby(list(keys), dropna=False, sort=True):
+        yield dict(zip(keys, values if isinstance(values, tuple) else (values,))), group
+
+
 def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.DataFrame:
     """Statistics of e_n and sticking per condition.
 
@@ -155,12 +178,8 @@ def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.D
         (videos outside the Tukey fences, ``;``-separated), ``videos``.
     """
     keys = [c for c in condition_columns if c in drops.columns]
-    rows = []
-    groups = drops.groupby(keys, dropna=False, sort=True) if keys else [((), drops)]
-    for values, group in groups:
-        values = values if isinstance(values, tuple) else (values,)
-        cond = dict(zip(keys, values))
-        rows.append({**cond, "condition_label": "", **_summary(group)})
+    rows = [{**cond, "condition_label": "", **_summary(group)}
+            for cond, group in condition_groups(drops, keys)]
     table = pd.DataFrame(rows)
     table["condition_label"] = _labels(table, keys)
     return table
