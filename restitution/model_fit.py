@@ -218,7 +218,8 @@ def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], 
             f"rule is {base.rupture.rule!r}: give --params with \"rupture_rule\": "
             "\"film_withdrawal\"")
     specs = [FITTABLE[n] for n in names]
-    start_si = {p.name: float(getattr_flat(base, p.field)) for p in specs}
+    base_flat = base.flat()
+    start_si = {p.name: float(base_flat[p.field]) for p in specs}
     for p in specs:
         if not p.lower <= start_si[p.name] <= p.upper:
             raise ValueError(f"start value of {p.name} ({start_si[p.name] / p.to_si:g} {p.unit}) "
@@ -300,11 +301,6 @@ def _stderr(jac: np.ndarray, fun: np.ndarray, specs: Sequence[FitParameter],
         sigma_z = math.sqrt(cov[i, i])
         out[p.name] = p.from_fit_space(z[i]) * math.log(10) * sigma_z if p.log else sigma_z
     return out
-
-
-def getattr_flat(params: ImpactParams, field: str) -> float:
-    """Value of a flat parameter name (as :meth:`ImpactParams.replace` takes it)."""
-    return params.flat()[field]
 
 
 def write_fitted_params(path: str | Path, fit: ModelFit) -> Path:
