@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from tqdm import tqdm
+
+    from restitution.compare import CompareSettings
+    from restitution.model_fit import ModelFit
 
 #: per-condition drops drawn as measured-over-simulated overlays by default
 DEFAULT_DROP_FIGURES = 2
@@ -97,20 +106,21 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
     click.echo(f"compare table: {csv_path}")
 
 
-def _bar(total: int | None, desc: str, enabled: bool | None):
+def _bar(total: int | None, desc: str, enabled: bool | None) -> tqdm:
     from tqdm import tqdm
 
     return tqdm(total=total, desc=desc, disable=None if enabled is None else not enabled, leave=False)
 
 
-def _rms(values) -> float:
+def _rms(values: pd.Series) -> float:
     import numpy as np
 
     values = np.asarray(values, float)
     return float(np.sqrt(np.nanmean(values**2))) if np.isfinite(values).any() else float("nan")
 
 
-def _fit(measured, columns, settings, names, fit_path: Path, progress: bool | None):
+def _fit(measured: pd.DataFrame, columns: Sequence[str], settings: CompareSettings,
+         names: Sequence[str], fit_path: Path, progress: bool | None) -> tuple[ModelFit, Path]:
     from restitution.model_fit import fit_model, write_fitted_params
 
     with _bar(None, f"fit {', '.join(names)}", progress) as bar:
@@ -119,7 +129,7 @@ def _fit(measured, columns, settings, names, fit_path: Path, progress: bool | No
     return fit, write_fitted_params(fit_path, fit)
 
 
-def _fit_summary(fit, fit_path: Path) -> str:
+def _fit_summary(fit: ModelFit, fit_path: Path) -> str:
     table = fit.summary_table().to_string(index=False, float_format=lambda v: f"{v:.4g}")
     status = "converged" if fit.success else f"did not converge ({fit.message})"
     return (f"least-squares fit {status} after {fit.nfev} evaluations over {fit.n_residuals} "
@@ -129,7 +139,8 @@ def _fit_summary(fit, fit_path: Path) -> str:
             f"fitted parameters: {fit_path} (reuse with --params)")
 
 
-def _write_figures(run_dir: Path, table, drops, settings, curve_points: int, drop_figures: int,
+def _write_figures(run_dir: Path, table: pd.DataFrame, drops: pd.DataFrame,
+                   settings: CompareSettings, curve_points: int, drop_figures: int,
                    progress: bool | None) -> list[Path]:
     from restitution import compare_plots
     from restitution.compare import CURVE_GROUP_COLUMNS, layer_sweeps
@@ -150,7 +161,7 @@ def _write_figures(run_dir: Path, table, drops, settings, curve_points: int, dro
     return paths
 
 
-def _bridge_figure(table, settings, path: Path) -> Path:
+def _bridge_figure(table: pd.DataFrame, settings: CompareSettings, path: Path) -> Path:
     """Fig 13 for the thickest measured layer whose simulated granule ruptured its bridge."""
     import math
 
@@ -168,7 +179,8 @@ def _bridge_figure(table, settings, path: Path) -> Path:
     return compare_plots.plot_bridge_forces(simulate_impact(params), path)
 
 
-def _drop_overlays(run_dir: Path, table, drops, settings, per_condition: int,
+def _drop_overlays(run_dir: Path, table: pd.DataFrame, drops: pd.DataFrame,
+                   settings: CompareSettings, per_condition: int,
                    progress: bool | None) -> list[Path]:
     """Measured x(t), v(x) over the simulation of the drop's own impact speed."""
     import pandas as pd
