@@ -122,8 +122,9 @@ def video_names(paths: Sequence[Path]) -> list[str]:
 
 def _physical_table(track: pd.DataFrame, kin_table: pd.DataFrame) -> pd.DataFrame:
     """The per-drop table written to tracks/: the Track plus x (mm) and v (m/s)."""
-    extra = kin_table[["frame", "x_m", "v_m_s"]].assign(x_mm=lambda d: d["x_m"] * 1e3)
-    return track.merge(extra[["frame", "x_mm", "v_m_s"]], on="frame", how="left")
+    extra = pd.DataFrame({"frame": kin_table["frame"], "x_mm": kin_table["x_m"] * 1e3,
+                          "v_m_s": kin_table["v_m_s"]})
+    return track.merge(extra, on="frame", how="left")
 
 
 def _conditions_from_files(path: Path, settings: ProcessSettings) -> dict[str, Any]:
