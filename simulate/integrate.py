@@ -29,6 +29,8 @@ from simulate.stepper import SegmentRun, integrate_segment
 
 #: a step approaching the wall through the lubricating film closes at most this part of the gap
 LUBRICATED_APPROACH_FRACTION = 0.5
+#: a step leaving the wall in contact covers at most this part of the overlap (at its speed)
+RELEASE_APPROACH_FRACTION = 0.9
 #: the first step of a smooth segment is at most this many times the time to cross its
 #: length scale (the stepper's estimate usually picks less)
 FIRST_STEP_CROSSINGS = 2.0
@@ -104,7 +106,23 @@ def _step_bound(setup: ImpactSetup, spec: SegmentSpec) -> Callable[[float, float
     most LUBRICATED_APPROACH_FRACTION of the gap: no stage gets near the 1/gap singularity,
     and the controller does not grow the step into it and reject (as the shrinking gap
     otherwise makes it do every few steps).
+
+    Leaving the wall in contact (y = overlap, v < 0) with the force-zero end, a step may
+    cover at most RELEASE_APPROACH_FRACTION of the overlap at the current speed: the
+    contact ends at a positive overlap, and a step that reached zero overlap, where the
+    contact's x^0.25 damping switches off, would be rejected (two of the contact's
+    rejections at rtol 1e-4 were there).
     """
+    if spec.phase == "contact":
+        if setup.params.contact.end_rule != "force_zero" or not setup.damping_alpha > 0.0 \
+                or not setup.enabled("contact_damping"):
+            return None  # the contact ends at zero overlap: no bound that does not crawl
+        frac_out = RELEASE_APPROACH_FRACTION
+
+        def leaving(y: float, v: float) -> float:
+            return frac_out * y / -v if v < 0.0 else math.inf
+
+        return leaving
     if spec.phase != "penetration" or "lubrication" not in spec.forces \
             or not setup.enabled("lubrication"):
         return None

@@ -328,34 +328,42 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
     for name, _ in segment.exits:
         if name == "cutoff":
             direction = 1 if segment.phase == "penetration" else -1
-            events.append(Event(name, lambda y, v: y + h_r, direction, smooth=True))
+            events.append(Event(name, lambda y, v: y + h_r, direction, smooth=True,
+                                y_level=-h_r))
         elif name == "wall_contact":
-            events.append(Event(name, lambda y, v: y, 1, smooth=True))
+            events.append(Event(name, lambda y, v: y, 1, smooth=True, y_level=0.0))
         elif name == "release" and rule == "force_zero":
             # F_c = -x_c^0.25 (k x_c^1.25 + c v): zero when k x_c^1.25 + c v = 0
-            events.append(Event(name, lambda y, v: y * abs(y) ** 0.25 + ratio * v, -1))
+            # the contact force is smooth beyond that while the overlap is positive: the
+            # step that crosses it and still ends in contact is re-taken once, aimed just
+            # past it (not twice from below)
+            events.append(Event(name, lambda y, v: y * abs(y) ** 0.25 + ratio * v, -1,
+                                smooth_if=lambda y, v: y > 0.0))
         elif name == "release":
-            events.append(Event(name, lambda y, v: y, -1))
+            events.append(Event(name, lambda y, v: y, -1, y_level=0.0))
         elif name == "surface":
             # a kink of the film forces (they vanish above the film); none in the dry flight
             smooth = not set(segment.forces) & {"buoyancy", "surface_tension", "drag"}
-            events.append(Event(name, lambda y, v: y + h_s, -1, smooth=smooth))
+            events.append(Event(name, lambda y, v: y + h_s, -1, smooth=smooth,
+                                y_level=-h_s))
         elif name == "rest":
             events.append(Event(name, lambda y, v: abs(v) - v_rest, -1))
         elif name == "rupture":
             s_rup = setup.rupture_height_m
-            events.append(Event(name, lambda y, v: y + s_rup, -1, smooth=True))
+            events.append(Event(name, lambda y, v: y + s_rup, -1, smooth=True,
+                                y_level=-s_rup))
         elif name == "immersed":
             # the film closes over the granule's top (x = 2R): F_t's sqrt(2R - x) kink;
             # the segment restarts there so that no step straddles it
             direction = 1 if segment.phase == "penetration" else -1
             top = 2.0 * setup.radius_m - setup.origin_m(segment)
-            events.append(Event(name, lambda y, v: y - top, direction))
+            events.append(Event(name, lambda y, v: y - top, direction, y_level=top))
         elif name == "no_escape":
             events.append(_no_escape_event(setup, segment))
         elif name == "attraction_lost":
             s_lim = setup.attraction_limit_m
-            events.append(Event(name, lambda y, v: y + s_lim, -1, smooth=True))
+            events.append(Event(name, lambda y, v: y + s_lim, -1, smooth=True,
+                                y_level=-s_lim))
         elif name == "apex":  # the upward motion ends (v: - -> +)
             events.append(Event(name, lambda y, v: v, 1))
         elif name == "reversal":  # the downward motion ends (v: + -> -)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -42,15 +43,19 @@ P = (
 P_MATRIX = np.array(P)
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
+#: a step re-taken up to an event with ``smooth_if`` aims this fraction beyond it
+RETAKE_OVERSHOOT = 1e-3
 
 Acceleration = Callable[[float, float], float]
 #: dense-output coefficients of one step and component (σ^1..σ^4)
 Quartic = tuple[float, float, float, float]
 
 
-@dataclass(frozen=True)
-class Event:
+class Event(NamedTuple):
     """A terminal event g(y, v) = 0 crossed in the given direction.
+
+    A named tuple, not a dataclass: a segment makes several and a frozen dataclass costs
+    about three times as much to build (tens of µs per impact).
 
     Parameters
     ----------
@@ -64,12 +69,24 @@ class Event:
         The segment's right-hand side is smooth across the event: the step that crosses
         it is kept and the end state read from its dense output. False (default): the
         right-hand side has a kink there, and the step is re-taken up to the event.
+    smooth_if : callable, optional
+        smooth_if(y, v) -> bool on the end state of the step that crosses a non-smooth
+        event: True when the right-hand side is smooth up to there, the kink lying further
+        on (the end of contact at zero force: the contact force is smooth while the overlap
+        is positive). The step is then re-taken once, aimed just past the event
+        (``RETAKE_OVERSHOOT``), instead of closing in on it from below in two.
+    y_level : float, optional
+        The event is the position y = y_level (``func`` must be y - y_level up to a
+        positive factor): it is then located by Newton's method on the dense output of y,
+        a few float operations instead of a regula falsi through ``func``.
     """
 
     name: str
     func: Callable[[float, float], float]
     direction: int
     smooth: bool = False
+    smooth_if: Callable[[float, float], bool] | None = None
+    y_level: float | None = None
 
 
 @dataclass
@@ -164,72 +181,65 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
     h = min(first_step, t_stop - t0)
     rejected_last = False
     h_prev, err_prev = 0.0, 1e-4
-    # the hot loop: the per-step bookkeeping bound to locals
+    # the hot loop: counters and the per-step bookkeeping in locals, and no builtin calls
+    # on the way of a step that crosses no event (they cost as much as the arithmetic)
+    nsteps = nrejected = 0
     store_t, store_h, store_y, store_v, store_ky, store_kv = (
         run.t_start.append, run.h.append, run.y0.append, run.v0.append, run.ky.append,
         run.kv.append)
+    funcs = [ev.func for ev in events]
+    directions = [ev.direction for ev in events]
+    n_events = len(events)
+    sqrt, isfinite = math.sqrt, math.isfinite
     while True:
-        if run.nsteps + run.nrejected >= max_steps:
+        if nsteps + nrejected >= max_steps:
             run.status = "step_limit"
             break
         if t >= t_stop:
             run.status = "time_limit"
             break
-        if h < 1e-14 * max(abs(t), 1e-12):
+        if h < 1e-14 * (t if t > 1e-12 else (-t if -t > 1e-12 else 1e-12)):
             run.status = "failed"
             break
-        h = min(h, t_stop - t)
+        if h > t_stop - t:
+            h = t_stop - t
         if step_bound is not None:
-            h = min(h, step_bound(y, v))
+            bound = step_bound(y, v)
+            if bound < h:
+                h = bound
         y_new, v_new, a7, err_y, err_v, ky, kv = _dp_step(acc, y, v, a1, h)
-        run.nfev += 6
-        sc_y = atol_y + rtol * max(abs(y), abs(y_new))
-        sc_v = atol_v + rtol * max(abs(v), abs(v_new))
-        err = math.sqrt(0.5 * ((err_y / sc_y) ** 2 + (err_v / sc_v) ** 2))
-        if not math.isfinite(err) or not math.isfinite(a7):
-            run.nrejected += 1
-            h *= MIN_FACTOR
-            rejected_last = True
-            continue
-        if err > 1.0:
-            run.nrejected += 1
-            h *= max(MIN_FACTOR, SAFETY * err**-0.2)
-            rejected_last = True
-            continue
-        run.nsteps += 1
-        t_new = t + h
-        hit = _first_event(events, g_old, y, v, h, ky, kv, y_new, v_new)
-        if hit is not None:
-            index, sigma, g_old_event, (qy, qv) = hit
-            ev = events[index]
-            if ev.smooth and sigma < 1.0:
-                sigma_end = sigma
-                y_new, v_new = _dense(y, h, qy, sigma), _dense(v, h, qv, sigma)
-            elif sigma < 1.0:
-                # re-take the step up to the event, so that no stage straddles a kink of the
-                # right-hand side there (film surface, end of contact); if the re-taken step
-                # stops short of the event, stretch it by the secant once more
-                g_full, h_full = ev.func(y_new, v_new), h
-                for _ in range(2):
-                    h = sigma * h_full
-                    y_new, v_new, _, _, _, ky, kv = _dp_step(acc, y, v, a1, h)
-                    run.nfev += 6
-                    g_end = ev.func(y_new, v_new)
-                    if _crossed(g_old_event, g_end, ev.direction) or g_end == g_full:
-                        break
-                    sigma += (1.0 - sigma) * g_end / (g_end - g_full)
-                sigma_end = 1.0
-                if _crossed(g_old_event, g_end, ev.direction) and g_end != 0.0:
-                    qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
-                    sigma_end = _locate(ev, y, v, h, qy, qv)
-                    y_new, v_new = _dense(y, h, qy, sigma_end), _dense(v, h, qv, sigma_end)
+        ay = y if y >= 0.0 else -y
+        ay_new = y_new if y_new >= 0.0 else -y_new
+        av = v if v >= 0.0 else -v
+        av_new = v_new if v_new >= 0.0 else -v_new
+        sc_y = atol_y + rtol * (ay if ay >= ay_new else ay_new)
+        sc_v = atol_v + rtol * (av if av >= av_new else av_new)
+        err = sqrt(0.5 * ((err_y / sc_y) ** 2 + (err_v / sc_v) ** 2))
+        if not err <= 1.0 or not isfinite(a7):  # too large, or not finite (NaN fails <=)
+            nrejected += 1
+            if isfinite(err) and isfinite(a7):
+                h *= max(MIN_FACTOR, SAFETY * err**-0.2)
             else:
-                sigma_end = 1.0
-            _store(run, t, h, y, v, ky, kv)
-            run.t_end, run.y_end, run.v_end = t + sigma_end * h, y_new, v_new
-            run.event = ev.name
-            run.status = "event"
-            return run
+                h *= MIN_FACTOR
+            rejected_last = True
+            continue
+        nsteps += 1
+        # an event crossed in this step? (the test of _crossed, inlined)
+        crossed = False
+        for i in range(n_events):
+            g_new = funcs[i](y_new, v_new)
+            g0 = g_old[i]
+            direction = directions[i]
+            if (g0 > 0.0 >= g_new if direction < 0 else
+                    (g0 < 0.0 <= g_new if direction > 0 else g0 * g_new <= 0.0 and g0 != 0.0)):
+                crossed = True
+                break
+            g_old[i] = g_new
+        if crossed:
+            run.nfev += 6 * (nsteps + nrejected)
+            run.nsteps, run.nrejected = nsteps, nrejected
+            return _end_at_event(run, acc, events, g_old, t, y, v, a1, h, ky, kv, y_new,
+                                 v_new)
         store_t(t)
         store_h(h)
         store_y(y)
@@ -239,19 +249,72 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
         # step control: the standard factor, and Gustafsson's predictive one (as in Hairer's
         # RADAU5), whichever is smaller; the latter follows a step size that keeps
         # shrinking (the 1/gap lubrication approach) instead of growing into rejections
-        err_c = max(err, 1e-10)
+        err_c = err if err > 1e-10 else 1e-10
         standard = SAFETY * err_c**-0.2
-        factor = min(MAX_FACTOR, standard)
+        factor = standard if standard < MAX_FACTOR else MAX_FACTOR
         if h_prev > 0.0:
-            factor = min(factor, standard * (h / h_prev) * (err_prev / err_c) ** 0.2)
-        factor = max(factor, MIN_FACTOR)
-        h_prev, err_prev = h, max(err_c, 1e-4)
+            predictive = standard * (h / h_prev) * (err_prev / err_c) ** 0.2
+            if predictive < factor:
+                factor = predictive
+        if factor < MIN_FACTOR:
+            factor = MIN_FACTOR
+        h_prev, err_prev = h, (err_c if err_c > 1e-4 else 1e-4)
         if rejected_last:
-            factor = min(factor, 1.0)
-        rejected_last = False
-        t, y, v, a1 = t_new, y_new, v_new, a7
+            if factor > 1.0:
+                factor = 1.0
+            rejected_last = False
+        t, y, v, a1 = t + h, y_new, v_new, a7
         h *= factor
+    run.nfev += 6 * (nsteps + nrejected)
+    run.nsteps, run.nrejected = nsteps, nrejected
     run.t_end, run.y_end, run.v_end = t, y, v
+    return run
+
+
+def _end_at_event(run: SegmentRun, acc: Acceleration, events: Sequence[Event],
+                  g_old: list[float], t: float, y: float, v: float, a1: float, h: float,
+                  ky: tuple[float, ...], kv: tuple[float, ...], y_new: float,
+                  v_new: float) -> SegmentRun:
+    """Finish the segment in the accepted step (t, h) that crosses an event.
+
+    ``g_old`` holds the events at the step start, except those checked before the first
+    crossing one, which already hold their (uncrossed) values at the step end.
+    """
+    hit = _first_event(events, g_old, y, v, h, ky, kv, y_new, v_new)
+    assert hit is not None  # the caller saw a crossing
+    index, sigma, g_old_event, (qy, qv) = hit
+    ev = events[index]
+    if ev.smooth and sigma < 1.0:
+        sigma_end = sigma
+        y_new, v_new = _dense(y, h, qy, sigma), _dense(v, h, qv, sigma)
+    elif sigma < 1.0:
+        # re-take the step up to the event, so that no stage straddles a kink of the
+        # right-hand side there (film surface, end of contact); if the re-taken step
+        # stops short of the event, stretch it by the secant once more
+        g_full, h_full = ev.func(y_new, v_new), h
+        if ev.smooth_if is not None and ev.smooth_if(y_new, v_new):
+            # smooth a little beyond the event: aim just past it, so that one
+            # re-taken step crosses it (not two that close in on it)
+            sigma = min(1.0, sigma * (1.0 + RETAKE_OVERSHOOT))
+        for _ in range(2):
+            h = sigma * h_full
+            y_new, v_new, _, _, _, ky, kv = _dp_step(acc, y, v, a1, h)
+            run.nfev += 6
+            g_end = ev.func(y_new, v_new)
+            if _crossed(g_old_event, g_end, ev.direction) or g_end == g_full:
+                break
+            sigma += (1.0 - sigma) * g_end / (g_end - g_full)
+        sigma_end = 1.0
+        if _crossed(g_old_event, g_end, ev.direction) and g_end != 0.0:
+            qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
+            sigma_end = _locate(ev, y, v, h, qy, qv)
+            y_new, v_new = _dense(y, h, qy, sigma_end), _dense(v, h, qv, sigma_end)
+    else:
+        sigma_end = 1.0
+    _store(run, t, h, y, v, ky, kv)
+    run.t_end, run.y_end, run.v_end = t + sigma_end * h, y_new, v_new
+    run.event = ev.name
+    run.status = "event"
     return run
 
 
@@ -347,6 +410,10 @@ def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic) -
     several times per impact). Stops when the bracket or the step in σ is below 1e-14.
     ``qy``, ``qv``: the step's dense-output coefficients (:func:`_dense_coefficients`).
     """
+    if ev.y_level is not None:
+        sigma = _locate_level(ev.y_level, y, h, qy)
+        if sigma is not None:
+            return sigma
     func = ev.func
     y1, y2, y3, y4 = qy
     v1, v2, v3, v4 = qv
@@ -374,6 +441,32 @@ def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic) -
             break
     return b
 
+
+def _locate_level(level: float, y: float, h: float, qy: Quartic) -> float | None:
+    """σ in [0, 1] where the dense output of y reaches ``level``, by Newton's method.
+
+    Starts from the linear interpolation between the step's ends (the bracket [0, 1]
+    holds the root), converges in 3-4 iterations; None if an iterate leaves the bracket or
+    8 do not converge to 1e-15 (the caller falls back to the regula falsi).
+    """
+    y1, y2, y3, y4 = qy
+    p0 = y - level
+    p1 = p0 + h * (y1 + y2 + y3 + y4)
+    if p0 == p1:
+        return None
+    s = p0 / (p0 - p1)
+    for _ in range(8):
+        p = p0 + h * s * (y1 + s * (y2 + s * (y3 + s * y4)))
+        dp = h * (y1 + s * (2.0 * y2 + s * (3.0 * y3 + s * 4.0 * y4)))
+        if dp == 0.0:
+            return None
+        step = p / dp
+        s -= step
+        if not 0.0 <= s <= 1.0:
+            return None
+        if -1e-15 < step < 1e-15:
+            return s
+    return None
 
 def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float, h: float,
                  ky: tuple[float, ...], kv: tuple[float, ...], y_new: float,
