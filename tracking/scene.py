@@ -30,11 +30,14 @@ class Background:
         Temporal noise of one pixel in the bright background, camera units (robust estimate).
     n_samples : int
         Number of frames the model was built from.
+    inpainted_px : int
+        Pixels no sample showed uncovered, filled from their surroundings (0: none).
     """
 
     image: np.ndarray
     noise: float
     n_samples: int
+    inpainted_px: int = 0
 
     @property
     def bright_level(self) -> float:
@@ -126,30 +129,45 @@ def estimate_background(frames: np.ndarray) -> Background:
     if frames.ndim != 3 or frames.shape[0] < 2:
         raise ValueError(f"estimate_background needs a (n >= 2, rows, cols) stack, got shape {frames.shape}")
     levels = _row_percentile(frames[:, ::4, ::4].reshape(frames.shape[0], -1), _GAIN_PERCENTILE)
-    gains = levels / np.median(levels)
-    # One pass: conversion to float32 and the gain correction together.
-    stack = np.divide(frames, gains[:, None, None].astype(np.float32), dtype=np.float32)
-    top = stack.max(axis=0)
-    noise = _temporal_noise(stack)
+    gains = (levels / np.median(levels)).astype(np.float32)
+    n = frames.shape[0]
+    # Frame by frame into reused buffers: the gain-corrected float32 stack is never stored (it
+    # was the model's largest cost: fresh memory for 4 bytes x samples x pixels). A sample is
+    # the frame converted to float32 and divided by its gain, the same numbers in every pass.
+    sample = np.empty(frames.shape[1:], np.float32)
+    top = np.divide(frames[0], gains[0], dtype=np.float32)
+    for k in range(1, n):
+        np.maximum(top, np.divide(frames[k], gains[k], out=sample, dtype=np.float32), out=top)
+    noise = _temporal_noise(np.divide(frames[:, ::8, ::8], gains[:, None, None], dtype=np.float32))
     band = np.maximum(4.0 * noise, 0.02 * top)
-    if stack.shape[0] >= 3:
+    if n >= 3:
         # A granule's specular core is brighter than the backlight: where one sample stands
         # out above both the pixel's next-brightest sample and the local backlight (the
         # median of 32 x 32 px blocks), that sample is core light and the next one is the scene.
         bright = np.nonzero(top > 1.1 * _block_median(top, 32))
         if bright[0].size:
-            second = np.partition(stack[:, bright[0], bright[1]], -2, axis=0)[-2]
+            at_bright = np.divide(frames[:, bright[0], bright[1]], gains[:, None], dtype=np.float32)
+            second = np.partition(at_bright, -2, axis=0)[-2]
             lit = top[bright] - second > band[bright]
             top[bright[0][lit], bright[1][lit]] = second[lit]
     # Samples within 4 sigma (and 2 % of the level, for shot noise at bright pixels) of the
     # reference are empty-scene samples; darker ones are covered by the granule or its shadow,
-    # brighter ones lit by its core.
-    keep = (stack >= (top - band)[None]) & (stack <= (top + band)[None])
-    # Integer counts (exact; uint8 sums are the cheapest while they cannot overflow).
-    count = keep.view(np.uint8).sum(axis=0, dtype=np.uint8 if stack.shape[0] < 256 else np.int64)
-    np.multiply(stack, keep, out=stack)
-    image = stack.sum(axis=0) / np.maximum(count, 1).astype(np.float32)
-    return Background(_fill_never_uncovered(image.astype(np.float32)), noise, stack.shape[0])
+    # brighter ones lit by its core. Summed in frame order (as a sum over the stack's first axis
+    # adds); integer counts (uint8 while they cannot overflow).
+    low, high = top - band, top + band
+    total = np.zeros(top.shape, np.float32)
+    count = np.zeros(top.shape, np.uint8 if n < 256 else np.int64)
+    keep = np.empty(top.shape, bool)
+    within = np.empty(top.shape, bool)
+    for k in range(n):
+        np.divide(frames[k], gains[k], out=sample, dtype=np.float32)
+        np.greater_equal(sample, low, out=keep)
+        keep &= np.less_equal(sample, high, out=within)
+        count += keep
+        total += np.multiply(sample, keep, out=sample)
+    image = total / np.maximum(count, 1).astype(np.float32)
+    filled, n_filled = _fill_never_uncovered(image.astype(np.float32, copy=False))
+    return Background(filled, noise, n, n_filled)
 
 
 def _row_percentile(values: np.ndarray, q: float) -> np.ndarray:
@@ -164,23 +182,24 @@ def _row_percentile(values: np.ndarray, q: float) -> np.ndarray:
     return a + (b - a) * (pos - lo)
 
 
-def _fill_never_uncovered(image: np.ndarray, *, min_area_px: int = 50) -> np.ndarray:
+def _fill_never_uncovered(image: np.ndarray, *, min_area_px: int = 50) -> tuple[np.ndarray, int]:
     """Fill dark islands of the background that no sample showed uncovered.
 
     When the granule covers some pixels in every sampled frame (a short clip, or a slow granule),
     those pixels stay dark in the model. Such an island is dark (below half the bright level),
     larger than a dust speck (``min_area_px``) and, unlike the wall, does not reach the bottom
-    row; it is filled from its surroundings (Telea inpainting).
+    row; it is filled from its surroundings (Telea inpainting). Returns the image and the number
+    of pixels filled.
     """
     dark = (image < 0.5 * float(_row_percentile(image[::4, ::4].reshape(1, -1), _GAIN_PERCENTILE)[0])).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
     bottom = set(np.unique(labels[-1]).tolist())
     islands = [k for k in range(1, n) if k not in bottom and stats[k, cv2.CC_STAT_AREA] >= min_area_px]
     if not islands:
-        return image
+        return image, 0
     mask = np.isin(labels, islands).astype(np.uint8)
     mask = cv2.dilate(mask, np.ones((5, 5), np.uint8))
-    return cv2.inpaint(image, mask, 5, cv2.INPAINT_TELEA)
+    return cv2.inpaint(image, mask, 5, cv2.INPAINT_TELEA), int(mask.sum())
 
 
 def _block_median(image: np.ndarray, block: int) -> np.ndarray:
@@ -188,13 +207,14 @@ def _block_median(image: np.ndarray, block: int) -> np.ndarray:
     rows, cols = image.shape
     nr, nc = max(rows // block, 1), max(cols // block, 1)
     tiles = image[: nr * block, : nc * block].reshape(nr, block, nc, block)
-    medians = np.median(tiles.transpose(0, 2, 1, 3).reshape(nr, nc, -1), axis=2).astype(np.float32)
+    medians = np.median(tiles.transpose(0, 2, 1, 3).reshape(nr, nc, -1), axis=2, overwrite_input=True)
+    medians = medians.astype(np.float32, copy=False)
     return cv2.resize(medians, (cols, rows), interpolation=cv2.INTER_LINEAR)
 
 
-def _temporal_noise(stack: np.ndarray) -> float:
-    """Robust per-pixel temporal noise in the bright part of a gain-corrected stack, camera units."""
-    sub = stack[:, ::8, ::8]
+def _temporal_noise(sub: np.ndarray) -> float:
+    """Robust per-pixel temporal noise in the bright part of a gain-corrected stack sampled on a
+    sparse grid (every 8th pixel), camera units."""
     diffs = np.abs(np.diff(sub, axis=0))
     bright = sub[:-1] > 0.5 * float(_row_percentile(sub.reshape(1, -1), _GAIN_PERCENTILE)[0])
     steady = diffs[bright]

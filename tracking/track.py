@@ -28,7 +28,7 @@ from tracking._validate import FrameAccess, check_fraction, check_positive, fram
 from tracking.bridge import NeckMeasurement, continues_bridge, find_rupture, measure_neck
 from tracking.errors import TrackFailure
 from tracking.granule import SYSTEMATIC_PX, CircleFit, RayGrid, coarse_find, fast_median, fit_granule
-from tracking.scene import SceneLines, estimate_background, find_scene_lines
+from tracking.scene import Background, SceneLines, estimate_background, find_scene_lines
 
 #: Columns of the Track table, in order (units in the names; see :func:`track_recording`).
 TRACK_COLUMNS = (
@@ -59,7 +59,8 @@ class TrackSettings:
         prediction error plus the edge's blur.
     background_frames : int
         Frames that build the background model: every fourth of the first
-        4 * ``background_frames``, and the last two.
+        4 * ``background_frames``; the last two as well when these leave the granule in the
+        model.
     min_partial_arc : float
         A fit from less than this fraction of the rays is flagged "partial".
     bridge_exclusion_rad : float
@@ -83,7 +84,7 @@ class TrackSettings:
 
     n_rays: int = 96
     edge_search_px: float = 7.0
-    background_frames: int = 12
+    background_frames: int = 8
     min_partial_arc: float = 0.5
     bridge_exclusion_rad: float = 0.8
     film_margin_px: float = 3.0
@@ -392,6 +393,15 @@ def track_recording(
     samples, cached = _background_samples(access, settings.background_frames)
     background = estimate_background(samples)
     lines = find_scene_lines(background)
+    tail = [i for i in range(n - 2, n) if i not in cached]
+    if tail and _granule_left_in(background, lines):
+        # Some pixels were covered in every sample of the first frames: the last frames (the
+        # granule has moved or left by then) show them.
+        for i in tail:
+            cached[i] = np.asarray(access.frames[i])
+        samples = np.concatenate([samples, np.stack([cached[i] for i in tail])])
+        background = estimate_background(samples)
+        lines = find_scene_lines(background)
     dry = lines.dry if expect_bridge is None else (lines.dry and not expect_bridge)
     bright = background.bright_level
     inv_bg = (1.0 / np.maximum(background.image, 1e-3 * bright)).astype(np.float32)
@@ -425,12 +435,12 @@ _CACHE_BYTES = 64 * 2**20
 
 
 def _background_samples(access: FrameAccess, n_samples: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
-    """Frames for the background model, read so that no reader has to seek back and forth.
+    """Frames for the background model, read in order (no reader has to seek back and forth).
 
-    ``n_samples`` frames evenly among the first ``4 * n_samples`` (read in order, as the loop
+    ``n_samples`` frames evenly among the first ``4 * n_samples``, read in order as the loop
     will read them anyway; all of them are kept for the loop when they fit in
-    ``_CACHE_BYTES``) and the last two frames of the recording. The granule falls through the view during the first
-    frames and has moved (or left) by the last ones, so every pixel is uncovered in some sample.
+    ``_CACHE_BYTES``. The granule falls through the view during these frames, so every pixel is
+    uncovered in some sample (where not, :func:`_granule_left_in` asks for the last frames too).
 
     Returns
     -------
@@ -451,10 +461,24 @@ def _background_samples(access: FrameAccess, n_samples: int) -> tuple[np.ndarray
             cached[i] = frame
         if i % stride == 0:
             samples.append(frame)
-    for i in range(max(head, n - 2), n):
-        cached[i] = np.asarray(access.frames[i])
-        samples.append(cached[i])
     return np.stack(samples), cached
+
+
+#: A dark region of the background above the film surface larger than this is the granule
+#: that covered it in every sample (dust specks are smaller), px.
+_LEFT_IN_MIN_PX = 50
+
+
+def _granule_left_in(background: Background, lines: SceneLines) -> bool:
+    """The background still holds the granule: pixels no sample showed uncovered were inpainted,
+    or a region above the film surface (where the scene is lit backlight) is dark, e.g. a
+    granule that rested on the wall in every sample and merged with the wall's dark band."""
+    if background.inpainted_px > 0:
+        return True
+    rows, cols = background.image.shape
+    top_of_film = min(lines.surface_row_at(0.0), lines.surface_row_at(cols - 1.0)) - 3.0
+    air = background.image[: max(int(top_of_film), 0)]
+    return int(np.count_nonzero(air < 0.5 * background.bright_level)) > _LEFT_IN_MIN_PX
 
 
 def _analyse_frame(loop: _Loop, i: int, frame: np.ndarray) -> tuple[tuple, bool]:

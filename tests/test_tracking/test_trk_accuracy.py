@@ -7,6 +7,9 @@ import pandas as pd
 import pytest
 from trk_scenes import centre_error, rendered, tracked
 
+from tracking.io import Recording
+from tracking.track import TrackSettings, track_recording
+
 FRAME_S = 1.0 / 4000.0
 WET = [("wet", 0), ("wet", 1), ("wet_late", 0), ("wet_late", 1), ("snap", 0), ("filament", 0)]
 IN_FILM_PHASES = ("penetration", "wall_contact", "emergence", "bridge")
@@ -131,6 +134,24 @@ def test_granule_that_sticks():
     assert meta.n_decoded < 0.5 * meta.n_frames
     assert t["frame"].max() < meta.n_frames - 1
 
+
+
+def test_granule_at_rest_in_every_first_frame_reads_the_last_ones():
+    # A recording that starts with the granule already resting on the wall (frames 40-149 of the
+    # stuck drop) and ends with two frames of it still falling (frames 0 and 1): the first frames
+    # never show the wall under the granule, so the background model asks for the last two.
+    drop, _ = rendered("stuck", 0)
+    order = np.r_[40:150, 0:2]
+    track, meta = track_recording(Recording.from_array(drop.frames[order], fps=4000.0))
+    head = 4 * TrackSettings().background_frames
+    assert meta.n_decoded == head + 2
+    truth = drop.truth.set_index("frame").loc[order[track["frame"].to_numpy()]]
+    assert (truth["phase"] == "rest").all() and len(track) >= 10
+    assert (track["quality"] == "ok").all()
+    err = np.hypot(track["row_px"].to_numpy() - truth["row_px"].to_numpy(),
+                   track["col_px"].to_numpy() - truth["col_px"].to_numpy())
+    # The same target as for a granule in the film (0.3 px): the background behind it is known.
+    assert np.sqrt(np.mean(err**2)) <= 0.3
 
 def test_track_columns_and_flags():
     _, t, _ = tracked("wet", 0)
