@@ -45,6 +45,7 @@ def _contact(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight:
         two_r, three_r, x0 = 2.0 * r, 3.0 * r, setup.origin_m(segment)
         drag_k, drag_a, drag_b = drag
         weight_m, buoy_m, drag_m = weight * inv_m, buoy * inv_m, drag_k * inv_m
+        sqrt = math.sqrt
 
         def wet(y: float, v: float) -> float:
             if y <= 0.0:
@@ -53,10 +54,10 @@ def _contact(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight:
             x = x0 + y
             hc = x if x < two_r else two_r
             ha = x if x < r else r
-            speed = abs(v)
+            speed = v if v >= 0.0 else -v
             q = y**0.25
             return (weight_m - buoy_m * hc * hc * (three_r - hc)
-                    - drag_m * ha * (two_r - ha) * (drag_a + drag_b * math.sqrt(speed)
+                    - drag_m * ha * (two_r - ha) * (drag_a + drag_b * sqrt(speed)
                                                     + 0.4 * speed) * v
                     - (k * y * q + c * v) * q)
 
@@ -129,21 +130,22 @@ def _film(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight: fl
     tension = 2.0 * math.pi * r * liq.surface_tension_n_m if "surface_tension" in active else 0.0
     sin_t, cos_t = math.sin(theta), math.cos(theta)
     lub = 6.0 * math.pi * liq.viscosity_pa_s * r * r if "lubrication" in active else 0.0
-    inv_r = 1.0 / r
+    inv_r, three_r = 1.0 / r, 3.0 * r
+    sqrt = math.sqrt  # a closure variable: no module attribute look-up per evaluation
 
     def acc(y: float, v: float) -> float:
         x = origin + y
         total = weight
         if x > 0.0:
             hc = x if x < two_r else two_r
-            total -= buoy * hc * hc * (3.0 * r - hc)
+            total -= buoy * hc * hc * (three_r - hc)
             if hc < two_r:
                 cos_a = 1.0 - hc * inv_r
-                sin_a = math.sqrt(1.0 - cos_a * cos_a)
+                sin_a = sqrt(1.0 - cos_a * cos_a)
                 total += tension * sin_a * (sin_t * cos_a + cos_t * sin_a)
             ha = x if x < r else r
-            speed = abs(v)
-            total -= drag_k * ha * (two_r - ha) * (drag_a + drag_b * math.sqrt(speed)
+            speed = v if v >= 0.0 else -v
+            total -= drag_k * ha * (two_r - ha) * (drag_a + drag_b * sqrt(speed)
                                                    + 0.4 * speed) * v
         if lub:
             total += lub * v / y  # y = -gap
