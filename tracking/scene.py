@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -39,9 +40,9 @@ class Background:
     n_samples: int
     inpainted_px: int = 0
 
-    @property
+    @cached_property
     def bright_level(self) -> float:
-        """Typical grey level of the lit background, camera units."""
+        """Typical grey level of the lit background, camera units (computed once)."""
         return float(np.percentile(self.image[:: 4, :: 4], _GAIN_PERCENTILE))
 
 
@@ -153,31 +154,59 @@ def estimate_background(frames: np.ndarray) -> Background:
     # Samples within 4 sigma (and 2 % of the level, for shot noise at bright pixels) of the
     # reference are empty-scene samples; darker ones are covered by the granule or its shadow,
     # brighter ones lit by its core. Summed in frame order (as a sum over the stack's first axis
-    # adds); integer counts (uint8 while they cannot overflow).
-    low, high = top - band, top + band
+    # adds); the counts are exact small integers in float32.
+    low, high = (top - band).astype(np.float32), (top + band).astype(np.float32)
     total = np.zeros(top.shape, np.float32)
-    count = np.zeros(top.shape, np.uint8 if n < 256 else np.int64)
-    keep = np.empty(top.shape, bool)
-    within = np.empty(top.shape, bool)
+    count = np.zeros(top.shape, np.float32)
+    ones = np.ones(top.shape, np.float32)
+    keep = np.empty(top.shape, np.uint8)
     for k in range(n):
         np.divide(frames[k], gains[k], out=sample, dtype=np.float32)
-        np.greater_equal(sample, low, out=keep)
-        keep &= np.less_equal(sample, high, out=within)
-        count += keep
-        total += np.multiply(sample, keep, out=sample)
-    image = total / np.maximum(count, 1).astype(np.float32)
+        cv2.inRange(sample, low, high, dst=keep)  # low <= sample <= high
+        cv2.accumulate(sample, total, mask=keep)
+        cv2.accumulate(ones, count, mask=keep)
+    image = total / np.maximum(count, 1.0)
     filled, n_filled = _fill_never_uncovered(image.astype(np.float32, copy=False))
     return Background(filled, noise, n, n_filled)
 
 
+def sorted_median(values: np.ndarray, axis: int | None = -1) -> np.ndarray:
+    """:func:`numpy.median` along ``axis`` (the mean of the two middle values for an even
+    count), the same numbers, from a full sort: numpy sorts floats with SIMD, several times
+    faster than the partition :func:`numpy.median` uses (0.13 ms against 2.7 ms for 512 rows of
+    256 float32 values).
+
+    Parameters
+    ----------
+    values : ndarray
+        Values (no NaN).
+    axis : int or None
+        Axis along which the median is taken; None: of all values.
+
+    Returns
+    -------
+    ndarray
+        The medians, ``values``'s shape without ``axis``, ``values``'s dtype for floats.
+    """
+    ordered = np.sort(values, axis=axis)
+    axis = 0 if axis is None else axis
+    n = ordered.shape[axis]
+    upper = np.take(ordered, n // 2, axis=axis)
+    if n % 2:
+        return upper
+    return (np.take(ordered, n // 2 - 1, axis=axis) + upper) / 2
+
+
 def _row_percentile(values: np.ndarray, q: float) -> np.ndarray:
     """Percentile ``q`` of every row of a 2-D array with linear interpolation (numpy's default
-    method), from one partial sort: a fraction of :func:`numpy.percentile`'s cost."""
+    method), from one sort (a partial one for integers): a fraction of :func:`numpy.percentile`'s
+    cost."""
     n = values.shape[1]
     pos = q / 100.0 * (n - 1)
     lo = int(math.floor(pos))
     hi = min(lo + 1, n - 1)
-    part = np.partition(values, [lo, hi], axis=1)
+    # numpy sorts floats with SIMD, faster than it partitions them; integers the other way round.
+    part = np.sort(values, axis=1) if values.dtype.kind == "f" else np.partition(values, [lo, hi], axis=1)
     a, b = part[:, lo].astype(float), part[:, hi].astype(float)
     return a + (b - a) * (pos - lo)
 
@@ -207,8 +236,7 @@ def _block_median(image: np.ndarray, block: int) -> np.ndarray:
     rows, cols = image.shape
     nr, nc = max(rows // block, 1), max(cols // block, 1)
     tiles = image[: nr * block, : nc * block].reshape(nr, block, nc, block)
-    medians = np.median(tiles.transpose(0, 2, 1, 3).reshape(nr, nc, -1), axis=2, overwrite_input=True)
-    medians = medians.astype(np.float32, copy=False)
+    medians = sorted_median(tiles.transpose(0, 2, 1, 3).reshape(nr, nc, -1), axis=2).astype(np.float32, copy=False)
     return cv2.resize(medians, (cols, rows), interpolation=cv2.INTER_LINEAR)
 
 
@@ -256,7 +284,7 @@ def find_scene_lines(background: Background, *, min_step: float = 0.08) -> Scene
     img = background.image / max(background.bright_level, 1e-6)
     rows, cols = img.shape
     col_ref = (cols - 1) / 2.0
-    profile = np.median(img, axis=1)
+    profile = sorted_median(img, axis=1)
     steps = _profile_steps(profile, min_step)
     if not steps:
         raise TrackFailure(

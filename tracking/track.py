@@ -28,7 +28,7 @@ from tracking._validate import FrameAccess, check_fraction, check_positive, fram
 from tracking.bridge import NeckMeasurement, continues_bridge, find_rupture, measure_neck
 from tracking.errors import TrackFailure
 from tracking.granule import SYSTEMATIC_PX, CircleFit, RayGrid, coarse_find, fast_median, fit_granule
-from tracking.scene import Background, SceneLines, estimate_background, find_scene_lines
+from tracking.scene import Background, SceneLines, estimate_background, find_scene_lines, sorted_median
 
 #: Columns of the Track table, in order (units in the names; see :func:`track_recording`).
 TRACK_COLUMNS = (
@@ -203,7 +203,7 @@ class _Loop:
         step = 16
         self.ref_rows, self.ref_cols = np.mgrid[step // 2: rows: step, step // 2: cols: step].reshape(2, -1)
         # Bright: lit at least half as much as the typical pixel (median of a 2-px grid).
-        bright = inv_background[self.ref_rows, self.ref_cols] < 2.0 * float(np.median(inv_background[::2, ::2]))
+        bright = inv_background[self.ref_rows, self.ref_cols] < 2.0 * float(sorted_median(inv_background[::2, ::2], axis=None))
         self.ref_rows, self.ref_cols = self.ref_rows[bright], self.ref_cols[bright]
         self.inv_ref = inv_background[self.ref_rows, self.ref_cols]
         self.ref_flat = self.ref_rows * cols + self.ref_cols  # flat indices: a cheaper gather
