@@ -42,7 +42,7 @@ from simulate.camera import write_drop  # noqa: E402
 from tracking.io import Recording, open_recording  # noqa: E402
 from tracking.track import TrackSettings, track_recording  # noqa: E402
 
-REPEATS = 9
+REPEATS = 15
 #: the short run that, subtracted from the full one, leaves the frame loop's own time
 HEAD_FRAMES = 50
 #: every frame analysed: the granule sticks and the rest criterion is switched off
