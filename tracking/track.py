@@ -1,7 +1,7 @@
 """The frame loop: one recording in, one per-frame Track table and a TrackMeta record out.
 
-Only what the scene needs is done: a background model from a few frames spread over the
-recording, one coarse search for the granule, then per frame only a region of interest around
+Only what the scene needs is done: a background model from a few of the first frames (and the
+last two only when those leave the granule in it), one coarse search for the granule, then per frame only a region of interest around
 the predicted position; the bridge is searched only once the granule has left the film of a wet
 wall; the loop stops when the granule leaves the view, comes to rest, or long enough after the
 bridge ruptured (or, on a dry wall, after it left the wall). Frames are read by index, so a
@@ -464,8 +464,8 @@ def _background_samples(access: FrameAccess, n_samples: int) -> tuple[np.ndarray
     return np.stack(samples), cached
 
 
-#: A dark region of the background above the film surface larger than this is the granule
-#: that covered it in every sample (dust specks are smaller), px.
+#: More dark pixels than this in the background above the film surface are the granule that
+#: covered them in every sample (a dust speck is smaller), px.
 _LEFT_IN_MIN_PX = 50
 
 
