@@ -1,9 +1,9 @@
 """The frame loop: one recording in, one per-frame Track table and a TrackMeta record out.
 
 Only what the scene needs is done: a background model from a few of the first frames (and the
-last two only when those leave the granule in it), one coarse search for the granule, then per frame only a region of interest around
-the predicted position; the bridge is searched only once the granule has left the film of a wet
-wall; the loop stops when the granule leaves the view, comes to rest, or long enough after the
+last two only when those leave the granule in it), one coarse search for the granule, then per
+frame only a region of interest around the predicted position; the bridge is searched only once
+the granule has left the film of a wet wall; the loop stops when the granule leaves the view, comes to rest, or long enough after the
 bridge ruptured (or, on a dry wall, after it left the wall). Frames are read by index, so a
 reader with random access never decodes the frames that are skipped.
 
