@@ -3,9 +3,10 @@
 Only what the scene needs is done: a background model from a few of the first frames (and the
 last two only when those leave the granule in it), one coarse search for the granule, then per
 frame only a region of interest around the predicted position; the bridge is searched only once
-the granule has left the film of a wet wall; the loop stops when the granule leaves the view, comes to rest, or long enough after the
-bridge ruptured (or, on a dry wall, after it left the wall). Frames are read by index, so a
-reader with random access never decodes the frames that are skipped.
+the granule has left the film of a wet wall; the loop stops when the granule leaves the view,
+comes to rest, or long enough after the bridge ruptured (or, on a dry wall, after it left the
+wall). Frames are read by index, so a reader with random access never decodes the frames that
+are skipped.
 
 Coordinates: ``row_px`` grows downward (the wall is at the bottom), ``col_px`` to the right; the
 centre of pixel (0, 0) is at row 0.0, col 0.0. Times: ``t_s`` is the Recording's ``times_s``
@@ -203,7 +204,8 @@ class _Loop:
         step = 16
         self.ref_rows, self.ref_cols = np.mgrid[step // 2: rows: step, step // 2: cols: step].reshape(2, -1)
         # Bright: lit at least half as much as the typical pixel (median of a 2-px grid).
-        bright = inv_background[self.ref_rows, self.ref_cols] < 2.0 * float(sorted_median(inv_background[::2, ::2], axis=None))
+        typical = float(sorted_median(inv_background[::2, ::2], axis=None))
+        bright = inv_background[self.ref_rows, self.ref_cols] < 2.0 * typical
         self.ref_rows, self.ref_cols = self.ref_rows[bright], self.ref_cols[bright]
         self.inv_ref = inv_background[self.ref_rows, self.ref_cols]
         self.ref_flat = self.ref_rows * cols + self.ref_cols  # flat indices: a cheaper gather
