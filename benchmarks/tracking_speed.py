@@ -8,7 +8,9 @@ For each recording format the synthetic camera writes, the script times
 * track (all frames): track_recording of a granule that sticks to the wall, with the rest
   criterion switched off, so every one of the 150 frames is analysed;
 * track (default): the same recording as users run it: the tracker stops once the granule has
-  rested for 20 frames and never reads the rest.
+  rested for 20 frames and never reads the rest;
+* for MJPEG AVI also track (all frames) with the reader's decoding ahead switched off, to show
+  in the same run what the decode-ahead thread gains.
 
 Repetitions are interleaved (decode, track, decode, track, ...) and the median is kept, so the
 ratios compare like with like on a shared machine. Also reported: frames per second of the
@@ -39,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "test_
 from trk_scenes import CAMERA, rendered  # noqa: E402
 
 from simulate.camera import write_drop  # noqa: E402
-from tracking.io import Recording, open_recording  # noqa: E402
+from tracking.io import Recording, _opencv, open_recording  # noqa: E402
 from tracking.track import TrackSettings, track_recording  # noqa: E402
 
 REPEATS = 15
@@ -47,6 +49,8 @@ REPEATS = 15
 HEAD_FRAMES = 50
 #: every frame analysed: the granule sticks and the rest criterion is switched off
 ALL_FRAMES = TrackSettings(rest_frames=10_000)
+#: the AVI run with the reader's decode-ahead thread switched off
+NO_AHEAD = "all frames, no decode-ahead"
 
 
 def _decode(rec) -> int:
@@ -93,8 +97,11 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for fmt in ("memory", "avi", "tiff", "mraw"):
-            for label, drop, settings in (("all frames", stuck, ALL_FRAMES),
-                                          ("default (stops at rest)", stuck, TrackSettings())):
+            runs = [("all frames", ALL_FRAMES), ("default (stops at rest)", TrackSettings())]
+            if fmt == "avi":
+                runs.append((NO_AHEAD, ALL_FRAMES))
+            for label, settings in runs:
+                drop = stuck
                 if fmt == "memory":
                     def make(drop=drop):
                         return Recording.from_array(drop.frames, fps=drop.camera.fps)
@@ -103,7 +110,13 @@ def main() -> None:
 
                     def make(path=path):
                         return open_recording(path, fps=CAMERA.fps)
-                t_dec, t_trk, n_track, n_dec = _median_times(make, settings)
+                gap = _opencv.READ_AHEAD_MIN_GAP_S
+                if label == NO_AHEAD:
+                    _opencv.READ_AHEAD_MIN_GAP_S = float("inf")
+                try:
+                    t_dec, t_trk, n_track, n_dec = _median_times(make, settings)
+                finally:
+                    _opencv.READ_AHEAD_MIN_GAP_S = gap
                 n = len(drop.frames)
                 rows.append({
                     "reader": fmt, "run": label, "frames": n, "frames_tracked": n_track,
@@ -135,12 +148,17 @@ def main() -> None:
         "`track/decode` compares tracking with reading every frame of the same file; in the "
         "default run the tracker stops at rest and reads only `frames_decoded` frames "
         "(background samples included).",
+        "The AVI reader decodes up to 8 frames ahead on a second thread for a consumer that works "
+        "between frames (the tracker), not for one that only reads (the decode-only run): the "
+        f"AVI ratio gains from a free second core; the row '{NO_AHEAD}' is the same run with it "
+        "switched off.",
         "The machine is shared (2 cores, several jobs): absolute times scatter, the ratios less.",
     ]
     (RESULTS / "tracking_speed.md").write_text("\n".join(text) + "\n")
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for run, group in table.groupby("run"):
-        ax.bar([f"{r}\n{run.split(' ')[0]}" for r in group["reader"]], group["track/decode"], label=run)
+        short = {NO_AHEAD: "all, no ahead"}.get(run, run.split(" ")[0])
+        ax.bar([f"{r}\n{short}" for r in group["reader"]], group["track/decode"], label=run)
     ax.set_yscale("log")
     ax.axhline(1.5, color="k", lw=0.8, ls="--", label="target 1.5 (full recording)")
     ax.set_ylabel("tracking time / decode time")

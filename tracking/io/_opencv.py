@@ -7,7 +7,12 @@ three channels, which are converted to grey.
 Access: frames asked for in order are decoded sequentially; a jump of up to
 ``SKIP_BY_DECODING`` frames forward is decoded through; longer jumps and any jump back seek.
 The last ``CACHE_FRAMES`` decoded frames are kept, so a tracker looking back a few frames
-does not trigger a seek.
+does not trigger a seek. When frames are asked for in order by a consumer that works on each
+one for at least ``READ_AHEAD_MIN_GAP_S`` before asking for the next (the tracker), up to
+``READ_AHEAD_FRAMES`` of the next frames are decoded ahead on a worker thread (OpenCV releases
+the GIL while decoding), so the consumer's work on frame i overlaps the decode of the frames
+after it. A consumer that only reads gains nothing from it and would pay the hand-over between
+the threads, so it is not done for it.
 
 The container's frame rate is a *playback* rate (camera exports write 30 fps for a 4000 fps
 recording); it is reported as ``container_fps`` and never used as the recording fps.
@@ -17,8 +22,10 @@ from __future__ import annotations
 
 import os
 import threading
-from collections import OrderedDict
+import time
+from collections import OrderedDict, deque
 from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -34,6 +41,11 @@ from tracking.io.base import FrameSource, bit_depth_of
 
 SKIP_BY_DECODING = 32
 CACHE_FRAMES = 16
+#: Least time between handing out a frame and being asked for the next one that makes decoding
+#: ahead worth the hand-over between threads (tens of microseconds), s.
+READ_AHEAD_MIN_GAP_S = 100e-6
+#: Most frames decoded ahead (held until asked for: 8 x 128 KiB for the lab's 8-bit frames).
+READ_AHEAD_FRAMES = 8
 #: First bytes of each container (FFmpeg would happily read a PNG renamed to .avi).
 _SIGNATURES = {
     ".avi": ("RIFF....AVI ", lambda head: head[:4] == b"RIFF" and head[8:12] == b"AVI "),
@@ -74,6 +86,12 @@ class VideoSource(FrameSource):
         self._cap = cap
         self._lock = threading.Lock()
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._reader: ThreadPoolExecutor | None = None  # started on the first read ahead
+        self._reader_pid = os.getpid()
+        # cap.read() of frames self._next, self._next + 1, ... queued on the worker in order
+        self._ahead: deque[Future] = deque()
+        self._last_read = -2  # the frame last handed out after a decode
+        self._handed_out_s = 0.0  # perf_counter() when it was handed out
         ok, first = cap.read()
         if not ok or first is None:
             cap.release()
@@ -100,6 +118,7 @@ class VideoSource(FrameSource):
         self._remember(0, first)
 
     def _read_frame(self, index: int) -> np.ndarray:
+        asked_s = time.perf_counter()
         with self._lock, _opencv_errors_only():
             if index in self._cache:
                 self._cache.move_to_end(index)
@@ -107,20 +126,74 @@ class VideoSource(FrameSource):
             cap = self._cap
             if cap is None:
                 raise self._error("the recording has been closed")
-            if not self._next <= index <= self._next + SKIP_BY_DECODING:
-                cap.set(cv2.CAP_PROP_POS_FRAMES, index)
-                self._next = index
-            while self._next < index:
-                if not cap.grab():
-                    raise self._error(f"cannot decode frame {self._next} (truncated file?)")
-                self._next += 1
-            ok, frame = cap.read()
-            if not ok or frame is None:
-                raise self._error(f"cannot decode frame {index} (truncated file?)")
-            self._next = index + 1
-            frame = _grey(frame)
-            self._remember(index, frame)
-            return frame.copy()
+            while self._ahead and self._next <= index:
+                self._take_ahead()
+            if index in self._cache:
+                frame = self._cache[index]
+            else:
+                self._stop_ahead()
+                if not self._next <= index <= self._next + SKIP_BY_DECODING:
+                    cap.set(cv2.CAP_PROP_POS_FRAMES, index)
+                    self._next = index
+                while self._next < index:
+                    if not cap.grab():
+                        raise self._error(f"cannot decode frame {self._next} (truncated file?)")
+                    self._next += 1
+                ok, frame = cap.read()
+                if not ok or frame is None:
+                    raise self._error(f"cannot decode frame {index} (truncated file?)")
+                self._next = index + 1
+                frame = _grey(frame)
+                self._remember(index, frame)
+            working = asked_s - self._handed_out_s >= READ_AHEAD_MIN_GAP_S
+            if index == self._last_read + 1 and working:
+                queued = self._next + len(self._ahead)
+                for _ in range(min(READ_AHEAD_FRAMES - len(self._ahead), self._n_frames - queued)):
+                    self._ahead.append(self._worker().submit(cap.read))
+            self._last_read = index
+            frame = frame.copy()
+            self._handed_out_s = time.perf_counter()
+            return frame
+
+    def _take_ahead(self) -> None:
+        """Wait for the oldest frame decoded ahead and cache it as frame ``self._next``. A
+        failed read leaves the position unknown: the rest is stopped and the next request
+        seeks."""
+        try:
+            ok, frame = self._ahead.popleft().result()
+        except cv2.error:
+            ok, frame = False, None
+        if ok and frame is not None:
+            self._remember(self._next, _grey(frame))
+            self._next += 1
+        else:
+            self._drop_ahead()
+            self._next = -SKIP_BY_DECODING - 1
+
+    def _stop_ahead(self) -> None:
+        """Cancel the reads ahead not yet started and cache the others: the decoder is then
+        idle and positioned at ``self._next``."""
+        for future in self._ahead:
+            future.cancel()
+        while self._ahead and not self._ahead[0].cancelled():
+            self._take_ahead()
+        self._ahead.clear()
+
+    def _drop_ahead(self) -> None:
+        """Cancel the reads ahead and wait for the one running; their frames are dropped."""
+        for future in self._ahead:
+            future.cancel()
+        for future in self._ahead:
+            if not future.cancelled():
+                future.exception()
+        self._ahead.clear()
+
+    def _worker(self) -> ThreadPoolExecutor:
+        """The decode-ahead thread of this process (a forked child starts its own)."""
+        if self._reader is None or self._reader_pid != os.getpid():
+            self._reader = ThreadPoolExecutor(max_workers=1, thread_name_prefix="decode-ahead")
+            self._reader_pid = os.getpid()
+        return self._reader
 
     def _remember(self, index: int, frame: np.ndarray) -> None:
         self._cache[index] = frame
@@ -129,6 +202,10 @@ class VideoSource(FrameSource):
 
     def close(self) -> None:
         with self._lock:
+            self._drop_ahead()
+            if self._reader is not None and self._reader_pid == os.getpid():
+                self._reader.shutdown(wait=True)
+            self._reader = None
             if self._cap is not None:
                 self._cap.release()
                 self._cap = None
