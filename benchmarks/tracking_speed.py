@@ -68,10 +68,12 @@ def _median_times(make_rec, settings: TrackSettings) -> tuple[float, float, int,
         t0 = time.perf_counter()
         _decode(rec)
         decode.append(time.perf_counter() - t0)
+        rec.close()
         rec = make_rec()
         t0 = time.perf_counter()
         result, meta = track_recording(rec, settings=settings)
         track.append(time.perf_counter() - t0)
+        rec.close()  # a reader's decoding ahead past the last frame asked for ends here
     return statistics.median(decode), statistics.median(track), len(result), meta.n_decoded
 
 
