@@ -92,11 +92,15 @@ class RayGrid:
     def rays_outside(self, excluded_half_angle_rad: float) -> "_RaySubset":
         """The rays at least ``excluded_half_angle_rad`` from straight down, with their sample
         offsets ready for one remap (built once per distinct subset)."""
-        keep = self.from_down_rad >= excluded_half_angle_rad
-        key = int(np.count_nonzero(keep))
+        if excluded_half_angle_rad <= 0.0:  # every angle from straight down is >= 0: all rays
+            key = self.from_down_rad.size
+            keep = None
+        else:
+            keep = self.from_down_rad >= excluded_half_angle_rad
+            key = int(np.count_nonzero(keep))
         subset = self._subsets.get(key)
         if subset is None:
-            subset = _RaySubset.make(self, keep)
+            subset = _RaySubset.make(self, self.from_down_rad >= excluded_half_angle_rad if keep is None else keep)
             self._subsets[key] = subset
         return subset
 
@@ -213,9 +217,11 @@ def edge_points(
     # 4 px inside. On a partial arc it would move the centre: a level other than the end-level
     # shifts the motion-blurred top and bottom edges differently from the sharp sides.
     step = float(radii[1] - radii[0])
-    level = 0.5 * (fast_median(prof[:, :2].ravel()) + fast_median(prof[:, -2:].ravel()))
+    # The ravel of a column slice is a copy: sorted in place.
+    level = 0.5 * (fast_median(prof[:, :2].ravel(), overwrite=True) + fast_median(prof[:, -2:].ravel(), overwrite=True))
     idx, k, r_edge = _crossings(prof, radii, level, inside)
-    full = idx.size >= 0.9 * grid.d_row.size and not np.any(centre[0] + d_row[idx] * r_edge >= max_row_px)
+    rows = centre[0] + d_row[idx] * r_edge
+    full = idx.size >= 0.9 * grid.d_row.size and not (rows >= max_row_px).any()
     if full:
         n_s = prof.shape[1]
         k3, k4 = np.maximum(k - round(3.0 / step), 0), np.maximum(k - round(4.0 / step), 0)
@@ -223,9 +229,11 @@ def edge_points(
         in3, in4 = fast_median(prof[idx, k3], overwrite=True), fast_median(prof[idx, k4], overwrite=True)
         level = 0.5 * (in3 + 3.0 * (in3 - in4) + fast_median(prof[idx, k_out], overwrite=True))
         idx, k, r_edge = _crossings(prof, radii, level, inside)
-    rows = centre[0] + d_row[idx] * r_edge
+        rows = centre[0] + d_row[idx] * r_edge
     cols = centre[1] + d_col[idx] * r_edge
     above_surface = rows < max_row_px
+    if above_surface.all():
+        return rows, cols, ray_ids[idx], int(d_row.size)
     return rows[above_surface], cols[above_surface], ray_ids[idx][above_surface], int(d_row.size)
 
 
@@ -238,13 +246,15 @@ def _crossings(
     Taking the last sample below the level on each ray, a bright specular core further in
     cannot create a crossing; rays that start bright or never turn bright are dropped.
     """
-    below = prof < level
-    n_s = below.shape[1]
-    last_dark = n_s - 1 - np.argmax(below[:, ::-1], axis=1)
-    idx = np.nonzero(inside & below[:, 0] & (last_dark < n_s - 1))[0]
+    below_reversed = prof[:, ::-1] < level  # each ray from its outer end: a C-contiguous mask
+    n_s = below_reversed.shape[1]
+    last_dark = n_s - 1 - below_reversed.argmax(axis=1)
+    idx = (inside & below_reversed[:, -1] & (last_dark < n_s - 1)).nonzero()[0]
     k = last_dark[idx]
-    p0 = prof[idx, k]
-    p1 = prof[idx, k + 1]
+    flat = prof.ravel()  # prof is C-contiguous (a remap's output): a view
+    at = idx * n_s + k
+    p0 = flat[at]
+    p1 = flat[at + 1]
     frac = (level - p0) / np.maximum(p1 - p0, 1e-6)
     return idx, k, radii[k] + frac * (radii[1] - radii[0])
 
@@ -343,27 +353,31 @@ def refine_circle(
     # Rows 0-2: the negated Jacobian (d dist / d centre = -(unit vector), d / d radius = -1);
     # row 3: the residuals. One weighted product with its transpose gives the normal matrix
     # (columns 0-2) and the gradient (column 3).
+    # The buffers of all iterations are allocated once.
     work = np.empty((4, rows.size))
     work[2] = 1.0
-    resid = work[3]
+    dr, dc, resid = work[0], work[1], work[3]
+    dist, w, spare = np.empty(rows.size), np.empty(rows.size), np.empty(rows.size)
+    weighted = np.empty((3, rows.size))
     for it in range(n_iter):
-        dr, dc = rows - p0, cols - p1
-        dist = np.hypot(dr, dc)
+        np.subtract(rows, p0, out=dr)
+        np.subtract(cols, p1, out=dc)
+        np.hypot(dr, dc, out=dist)
         dist += 1e-12
         np.subtract(dist, p2, out=resid)
         if shape_px is not None:
             resid -= shape_px
         # Tukey biweight with c = 4.685 robust sigmas; the 0.05 px floor keeps noise-free
         # synthetic edges from rejecting everything.
-        scale = max(1.4826 * fast_median(np.abs(resid), overwrite=True), 0.05)
-        w = resid * (1.0 / (4.685 * scale))
+        scale = max(1.4826 * fast_median(np.abs(resid, out=spare), overwrite=True), 0.05)
+        np.multiply(resid, 1.0 / (4.685 * scale), out=w)
         w *= w
         np.subtract(1.0, w, out=w)
         np.maximum(w, 0.0, out=w)
         w *= w
-        np.divide(dr, dist, out=work[0])
-        np.divide(dc, dist, out=work[1])
-        (a, b, c, g0), (_, e, f, g1), (_, _, i, g2) = ((work[:3] * w) @ work.T).tolist()
+        work[:2] /= dist  # the unit vectors replace the differences
+        np.multiply(work[:3], w, out=weighted)
+        (a, b, c, g0), (_, e, f, g1), (_, _, i, g2) = (weighted @ work.T).tolist()
         inverse = _inverse_3x3(a, b, c, e, f, i)
         s0, s1, s2 = (row[0] * g0 + row[1] * g1 + row[2] * g2 for row in inverse)
         p0, p1, p2 = p0 + s0, p1 + s1, p2 + s2

@@ -233,8 +233,7 @@ class _Loop:
     def normalised(self, frame: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
         """Background-normalised ROI, flicker removed (gain from a sparse grid of bright pixels,
         measured once per frame)."""
-        roi = frame[r0:r1, c0:c1].astype(np.float32)
-        roi *= self.inv_bg[r0:r1, c0:c1]
+        roi = np.multiply(frame[r0:r1, c0:c1], self.inv_bg[r0:r1, c0:c1], dtype=np.float32)
         roi *= self.frame_inv_gain(frame)
         return roi
 
@@ -315,8 +314,8 @@ class _Loop:
 
     def coarse(self, frame: np.ndarray) -> tuple[float, float, float] | None:
         # Only the pixels the coarse search looks at are normalised.
-        small = frame[::_COARSE_STRIDE, ::_COARSE_STRIDE].astype(np.float32)
-        small *= self.inv_bg[::_COARSE_STRIDE, ::_COARSE_STRIDE]
+        small = np.multiply(frame[::_COARSE_STRIDE, ::_COARSE_STRIDE], self.inv_bg[::_COARSE_STRIDE, ::_COARSE_STRIDE],
+                            dtype=np.float32)
         small *= self.frame_inv_gain(frame)
         found = coarse_find(small, max_row_px=self.lines.surface_row_px - self.settings.film_margin_px,
                             stride=_COARSE_STRIDE, subsampled=True)
