@@ -5,12 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
 
 #: energy parts of Fig 12: column -> legend label
 ENERGY_PARTS = {
@@ -36,7 +33,8 @@ def _groups(table: pd.DataFrame, x: str) -> list[tuple[str, pd.DataFrame]]:
 
 def plot_restitution_vs_layer(table: pd.DataFrame, path: Path) -> Path:
     """Fig 11 style: e_n against the layer thickness (µm), one line per other setting."""
-    fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    fig = Figure(figsize=(5.5, 4.0))
+    ax = fig.subplots()
     for label, group in _groups(table, "layer_thickness_m"):
         ax.plot(group["layer_thickness_m"] * 1e6, group["e_n"], marker=".", label=label or None)
     ax.set_xlabel("layer thickness h_s (µm)")
@@ -46,17 +44,15 @@ def plot_restitution_vs_layer(table: pd.DataFrame, path: Path) -> Path:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
     ax.set_title("simulated e_n vs layer thickness (cf. paper Fig 11)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_energy_vs_layer(table: pd.DataFrame, path: Path) -> Path:
     """Fig 12 style: impact kinetic energy and its dissipated parts (µJ) against h_s (µm)."""
     first = _groups(table, "layer_thickness_m")[0][1].sort_values("layer_thickness_m")
     h_um = first["layer_thickness_m"] * 1e6
-    fig, ax = plt.subplots(figsize=(8.0, 4.2))
+    fig = Figure(figsize=(8.0, 4.2))
+    ax = fig.subplots()
     ax.plot(h_um, first["kinetic_impact_j"] * 1e6, "k-", lw=2, label="E_kin (impact)")
     ax.plot(h_um, first["dissipated_total_j"] * 1e6, "k--", label="E_diss,tot")
     for column, label in ENERGY_PARTS.items():
@@ -67,15 +63,13 @@ def plot_energy_vs_layer(table: pd.DataFrame, path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title("energy parts vs layer thickness (cf. paper Fig 12)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_sticking_thickness(table: pd.DataFrame, path: Path) -> Path:
     """Fig 9 style: sticking thickness h_st (µm) against viscosity (mPa s)."""
-    fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    fig = Figure(figsize=(5.5, 4.0))
+    ax = fig.subplots()
     others = [c for c in table.columns if c not in ("viscosity_pa_s", "sticking_thickness_m")]
     groups = [("", table)] if not others else [
         (", ".join(f"{c}={v:g}" for c, v in zip(others, np.atleast_1d(k), strict=True)), g)
@@ -91,7 +85,11 @@ def plot_sticking_thickness(table: pd.DataFrame, path: Path) -> Path:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
     ax.set_title("simulated sticking thickness (cf. paper Fig 9)", fontsize=9)
+    return _save(fig, path)
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    """Lay out and write ``fig`` as a PNG (object API: no pyplot state, no backend switch)."""
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
