@@ -83,6 +83,16 @@ def _params_file_option(func: Any) -> Any:
              "values")(func)
 
 
+def _batch_options(func: Any) -> Any:
+    """The options `sweep` and `sticking` share: worker processes, a parameter file, progress."""
+    func = click.option("--progress/--no-progress", default=None,
+                        help="Progress bar on stderr (default: only when stderr is a terminal)."
+                        )(func)
+    func = _params_file_option(func)
+    return click.option("--processes", type=click.IntRange(1, 64), default=2,
+                        show_default=True, help="worker processes")(func)
+
+
 def _model_options(func: Any) -> Any:
     func = click.option("--disable", multiple=True, metavar="FORCE",
                         help="leave a force out (gravity, buoyancy, surface_tension, drag, "
@@ -293,11 +303,7 @@ def _parse_vary(items: tuple[str, ...], base: Any) -> dict[str, list[float]]:
                    + ", ".join(LAB_OPTIONS))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               required=True, help="output folder (sweep.csv and figures)")
-@click.option("--processes", type=click.IntRange(1, 64), default=2, show_default=True,
-              help="worker processes")
-@_params_file_option
-@click.option("--progress/--no-progress", default=None,
-              help="Progress bar on stderr (default: only when stderr is a terminal).")
+@_batch_options
 @click.pass_obj
 def sweep_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path, processes: int,
                   params_file: Path | None, progress: bool | None) -> None:
@@ -341,11 +347,7 @@ def sweep_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path, processes
               help="thickest film tried (µm)")
 @click.option("--tol-um", type=float, default=0.1, show_default=True,
               help="bisection tolerance on h_st (µm)")
-@click.option("--processes", type=click.IntRange(1, 64), default=2, show_default=True,
-              help="worker processes")
-@_params_file_option
-@click.option("--progress/--no-progress", default=None,
-              help="Progress bar on stderr (default: only when stderr is a terminal).")
+@_batch_options
 @click.pass_obj
 def sticking_command(ctx: _Context, vary: tuple[str, ...], out_dir: Path | None,
                      max_layer_um: float, tol_um: float, processes: int,
