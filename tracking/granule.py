@@ -18,6 +18,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+try:  # the compiled inner loops (setup.py); without a C compiler at install the NumPy code runs
+    from tracking import _edgefit as _native
+except ImportError:  # pragma: no cover - depends on the install
+    _native = None
+
 # Error of the fit that does not average out over the edge points of one frame (interpolation
 # of the half-level crossing, the non-circular half-level contour of a motion-blurred disc, and
 # where the centre of a slightly aspherical granule lies): 0.01-0.03 px measured on the
@@ -217,6 +222,14 @@ def edge_points(
     # 4 px inside. On a partial arc it would move the centre: a level other than the end-level
     # shifts the motion-blurred top and bottom edges differently from the sharp sides.
     step = float(radii[1] - radii[0])
+    if _native is not None and d_row.size:
+        n_rays = d_row.size
+        rows, cols, ids = np.empty(n_rays), np.empty(n_rays), np.empty(n_rays, np.intp)
+        back3 = round(3.0 / step)
+        n = _native.edge_scan(prof, n_rays, prof.shape[1], inside, d_row, d_col, ray_ids, grid.offsets_px,
+                              radius_px, step, centre[0], centre[1], max_row_px, 0.9 * grid.d_row.size,
+                              back3, round(4.0 / step), back3, rows, cols, ids)
+        return rows[:n], cols[:n], ids[:n], n_rays
     # The ravel of a column slice is a copy: sorted in place.
     level = 0.5 * (fast_median(prof[:, :2].ravel(), overwrite=True) + fast_median(prof[:, -2:].ravel(), overwrite=True))
     idx, k, r_edge = _crossings(prof, radii, level, inside)
@@ -286,7 +299,22 @@ def taubin_circle(rows: np.ndarray, cols: np.ndarray) -> tuple[float, float, flo
     -----
     Newton's method on Taubin's characteristic polynomial, started at 0 (Chernov's TaubinNewton),
     on coordinates centred at the points' mean.
+
+    Raises
+    ------
+    ZeroDivisionError
+        If the points are degenerate (all on a line).
     """
+    if _native is not None:
+        fit = _native.taubin(np.ascontiguousarray(rows, float), np.ascontiguousarray(cols, float), rows.size)
+        if fit is None:
+            raise ZeroDivisionError("degenerate points in the Taubin circle fit")
+        return fit
+    return _taubin_circle_numpy(rows, cols)
+
+
+def _taubin_circle_numpy(rows: np.ndarray, cols: np.ndarray) -> tuple[float, float, float]:
+    """:func:`taubin_circle` in NumPy (the reference of tracking/_edgefit.c's ``taubin``)."""
     n = rows.size
     mr, mc = float(rows.sum()) / n, float(cols.sum()) / n
     xyz = np.empty((3, n))
@@ -348,7 +376,29 @@ def refine_circle(
         Final robust weight of every point (0 = rejected as an outlier).
     rms : float
         Weighted RMS residual, px.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If the normal matrix is singular (all points on a line, or too few of them).
     """
+    if _native is not None:
+        n = rows.size
+        weights, cov = np.empty(n), np.empty(9)
+        shape = None if shape_px is None else np.ascontiguousarray(shape_px, float)
+        fit = _native.refine(np.ascontiguousarray(rows, float), np.ascontiguousarray(cols, float), n, shape,
+                             float(seed[0]), float(seed[1]), float(seed[2]), n_iter, weights, cov)
+        if fit is None:
+            raise np.linalg.LinAlgError("singular normal matrix in the circle fit")
+        return np.array(fit[:3]), cov.reshape(3, 3), weights, fit[3]
+    return _refine_circle_numpy(rows, cols, seed, shape_px=shape_px, n_iter=n_iter)
+
+
+def _refine_circle_numpy(
+    rows: np.ndarray, cols: np.ndarray, seed: tuple[float, float, float], *,
+    shape_px: np.ndarray | None = None, n_iter: int = 5,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """:func:`refine_circle` in NumPy (the reference of tracking/_edgefit.c's ``refine``)."""
     p0, p1, p2 = (float(v) for v in seed)
     # Rows 0-2: the negated Jacobian (d dist / d centre = -(unit vector), d / d radius = -1);
     # row 3: the residuals. One weighted product with its transpose gives the normal matrix

@@ -392,6 +392,9 @@ def track_recording(
         raise TypeError(f"settings must be a TrackSettings, got {type(settings).__name__}")
     n = access.n_frames
     samples, cached = _background_samples(access, settings.background_frames)
+    prefetch = getattr(access.frames, "prefetch", None)
+    if prefetch is not None and len(cached) < n:
+        prefetch(len(cached))  # a video decodes the loop's next frames during the model
     background = estimate_background(samples)
     lines = find_scene_lines(background)
     tail = [i for i in range(n - 2, n) if i not in cached]

@@ -9,10 +9,16 @@ Access: frames asked for in order are decoded sequentially; a jump of up to
 The last ``CACHE_FRAMES`` decoded frames are kept, so a tracker looking back a few frames
 does not trigger a seek. When frames are asked for in order by a consumer that works on each
 one for at least ``READ_AHEAD_MIN_GAP_S`` before asking for the next (the tracker), up to
-``READ_AHEAD_FRAMES`` of the next frames are decoded ahead on a worker thread (OpenCV releases
+``READ_AHEAD_BYTES`` of the next frames are decoded ahead on a worker thread (OpenCV releases
 the GIL while decoding), so the consumer's work on frame i overlaps the decode of the frames
 after it. A consumer that only reads gains nothing from it and would pay the hand-over between
-the threads, so it is not done for it.
+the threads, so it is not done for it. :meth:`VideoSource.prefetch` starts it before a pause
+(the tracker's background model), so the decoder works through the pause.
+
+FFmpeg's own decoder threads are off (``DECODER_THREADS``): on the lab's 512 x 256 MJPEG frames
+one thread decodes 1.6x faster than FFmpeg's default threading, and on the H.264 clips of
+shared/realdata it is as fast or faster (0.30 against 0.39 ms per 800 x 384 frame); the second
+core is the decode-ahead thread's.
 
 The container's frame rate is a *playback* rate (camera exports write 30 fps for a 4000 fps
 recording); it is reported as ``container_fps`` and never used as the recording fps.
@@ -39,13 +45,16 @@ import numpy as np
 from tracking.errors import RecordingError
 from tracking.io.base import FrameSource, bit_depth_of
 
+#: FFmpeg decoder threads per video (see the module docstring).
+DECODER_THREADS = 1
 SKIP_BY_DECODING = 32
 CACHE_FRAMES = 16
 #: Least time between handing out a frame and being asked for the next one that makes decoding
 #: ahead worth the hand-over between threads (tens of microseconds), s.
 READ_AHEAD_MIN_GAP_S = 100e-6
-#: Most frames decoded ahead (held until asked for: 8 x 128 KiB for the lab's 8-bit frames).
-READ_AHEAD_FRAMES = 8
+#: Most bytes of frames decoded ahead and held until asked for (64 of the lab's 128 KiB 8-bit
+#: frames: a consumer's pause of ~10 ms, e.g. the tracker's background model, is filled).
+READ_AHEAD_BYTES = 8 * 2**20
 #: First bytes of each container (FFmpeg would happily read a PNG renamed to .avi).
 _SIGNATURES = {
     ".avi": ("RIFF....AVI ", lambda head: head[:4] == b"RIFF" and head[8:12] == b"AVI "),
@@ -76,7 +85,9 @@ class VideoSource(FrameSource):
         if path.stat().st_size == 0:
             raise RecordingError(path, "file is empty")
         _check_signature(path)
-        cap = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0])
+        cap = cv2.VideoCapture(
+            str(path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0, cv2.CAP_PROP_N_THREADS, DECODER_THREADS]
+        )
         if not cap.isOpened():
             raise RecordingError(
                 path,
@@ -147,13 +158,26 @@ class VideoSource(FrameSource):
                 self._remember(index, frame)
             working = asked_s - self._handed_out_s >= READ_AHEAD_MIN_GAP_S
             if index == self._last_read + 1 and working:
-                queued = self._next + len(self._ahead)
-                for _ in range(min(READ_AHEAD_FRAMES - len(self._ahead), self._n_frames - queued)):
-                    self._ahead.append(self._worker().submit(cap.read))
+                self._queue_ahead()
             self._last_read = index
             frame = frame.copy()
             self._handed_out_s = time.perf_counter()
             return frame
+
+    def prefetch(self, start: int) -> None:
+        """Start decoding frames ``start``, ``start + 1``, ... ahead on the worker thread when
+        the decoder stands at ``start`` (nothing otherwise: a hint never makes it seek)."""
+        with self._lock:
+            if self._cap is not None and self._next <= start <= self._next + len(self._ahead):
+                self._last_read = start - 1
+                self._queue_ahead()
+
+    def _queue_ahead(self) -> None:
+        """Queue reads of the frames after the last one queued, up to ``READ_AHEAD_BYTES``."""
+        queued = self._next + len(self._ahead)
+        most = max(READ_AHEAD_BYTES // (self._shape[0] * self._shape[1] * self._dtype.itemsize), 2)
+        for _ in range(min(most - len(self._ahead), self._n_frames - queued)):
+            self._ahead.append(self._worker().submit(self._cap.read))
 
     def _take_ahead(self) -> None:
         """Wait for the oldest frame decoded ahead and cache it as frame ``self._next``. A

@@ -127,6 +127,19 @@ class FrameSource(ABC):
         for index in range(self._n_frames):
             yield self._read_frame(index)
 
+    def prefetch(self, start: int) -> None:
+        """Hint that frames ``start``, ``start + 1``, ... will be asked for next, in order.
+
+        A source that must decode (a video) may start decoding them on a worker thread while
+        the caller does other work; the default does nothing. Frames are still handed out only
+        when asked for, so the hint never changes what is read.
+
+        Parameters
+        ----------
+        start : int
+            The next frame the caller will ask for.
+        """
+
     def close(self) -> None:
         """Release file handles (memory maps, decoders); the source is unusable afterwards."""
 

@@ -1,0 +1,150 @@
+"""The compiled inner loops (tracking/_edgefit.c) against their NumPy twins in tracking/granule.py.
+
+The NumPy code is the reference (it runs where the extension was not built). The C code sums in
+another order than NumPy's pairwise sums and BLAS products, so the two agree to rounding: edge
+points to 1e-9 px (in practice bit for bit: the float32 steps are done in float32 in both),
+circle fits to 1e-9 px, and whole tracks to 1e-8 px (rounding differences of the fits feed the
+next frame's prediction, i.e. where its rays are cast, which moves the edge points by far less).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from trk_scenes import recording, rendered
+
+from tracking import granule
+from tracking.granule import RayGrid, edge_points, refine_circle, taubin_circle
+from tracking.track import track_recording
+
+pytestmark = pytest.mark.skipif(granule._native is None, reason="tracking._edgefit was not built")
+
+
+def _disc_roi(centre, radius, size=(120, 110), blur=1.2, core=0.0):
+    """Background-normalised ROI of a dark disc (1 = empty scene), float32, with a bright core."""
+    rows, cols = np.mgrid[: size[0], : size[1]].astype(float)
+    dist = np.hypot(rows - centre[0], cols - centre[1])
+    img = np.clip(0.5 + (dist - radius) / (2.0 * blur), 0.0, 1.0)
+    img += core * np.exp(-((dist / (0.3 * radius)) ** 2))
+    return img.astype(np.float32)
+
+
+@pytest.mark.parametrize("kind", ["wet", "filament", "dry", "stuck"])
+def test_whole_tracks_agree(monkeypatch, kind):
+    drop, _ = rendered(kind, 0)
+    native, _ = track_recording(recording(drop))
+    with monkeypatch.context() as patch:
+        patch.setattr(granule, "_native", None)
+        reference, _ = track_recording(recording(drop))
+    assert len(native) == len(reference)
+    for column in ("bridge", "in_film", "touching_wall", "quality", "n_edge_points"):
+        assert (native[column] == reference[column]).all(), column
+    for column in ("row_px", "col_px", "radius_px", "row_err_px", "neck_px"):
+        np.testing.assert_allclose(native[column], reference[column], rtol=0, atol=1e-8, err_msg=column)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    d_row=st.floats(-0.5, 0.5), d_col=st.floats(-0.5, 0.5), radius=st.floats(20.0, 40.0),
+    guess_err=st.floats(-3.0, 3.0), blur=st.floats(0.6, 2.5), core=st.floats(0.0, 1.5),
+    excluded=st.sampled_from([0.0, 0.8, 1.4]), cut=st.floats(0.0, 1.2),
+    seed=st.integers(0, 2**16),
+)
+def test_edge_points_agree(d_row, d_col, radius, guess_err, blur, core, excluded, cut, seed):
+    # Whole outlines (second pass), partial ones (film surface cut, bridge sector excluded), a
+    # granule near the ROI's border (rays outside it), noise and a bright specular core.
+    centre = (60.0 + d_row, 55.0 + d_col)
+    roi = _disc_roi(centre, radius, blur=blur, core=core)
+    roi += np.random.default_rng(seed).normal(0.0, 0.02, roi.shape).astype(np.float32)
+    grid = RayGrid.make(96, 7.0)
+    args = (roi, (3.0, -2.0), (centre[0] + 3.0, centre[1] - 2.0), radius + guess_err, grid)
+    kwargs = {"max_row_px": centre[0] + 3.0 + radius * (1.0 - cut) if cut else np.inf,
+              "excluded_half_angle_rad": excluded}
+    native = edge_points(*args, **kwargs)
+    saved, granule._native = granule._native, None  # hypothesis: no function-scoped fixtures
+    try:
+        reference = edge_points(*args, **kwargs)
+    finally:
+        granule._native = saved
+    assert native[3] == reference[3]
+    np.testing.assert_array_equal(native[2], reference[2])
+    np.testing.assert_allclose(native[0], reference[0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(native[1], reference[1], rtol=0, atol=1e-9)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    n=st.integers(12, 120), span=st.floats(0.6, 2 * np.pi), noise=st.floats(0.0, 0.5),
+    n_out=st.integers(0, 6), with_shape=st.booleans(), seed=st.integers(0, 2**16),
+)
+def test_circle_fits_agree(n, span, noise, n_out, with_shape, seed):
+    rng = np.random.default_rng(seed)
+    a = np.linspace(-span / 2, span / 2, n) + np.pi
+    rows = 40.3 + 35.0 * np.cos(a) + rng.normal(0, noise, n)
+    cols = -12.7 + 35.0 * np.sin(a) + rng.normal(0, noise, n)
+    rows[:n_out] += rng.uniform(3, 8, n_out)  # outliers the biweight rejects
+    shape = rng.normal(0, 0.1, n) if with_shape else None
+    saved = granule._native
+    results = []
+    for native in (saved, None):
+        granule._native = native
+        try:
+            seed_fit = taubin_circle(rows, cols)
+            results.append((seed_fit, refine_circle(rows, cols, seed_fit, shape_px=shape)))
+        finally:
+            granule._native = saved
+    (seed_c, (p_c, cov_c, w_c, rms_c)), (seed_n, (p_n, cov_n, w_n, rms_n)) = results
+    np.testing.assert_allclose(seed_c, seed_n, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(p_c, p_n, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(cov_c, cov_n, rtol=1e-6, atol=1e-15)
+    np.testing.assert_allclose(w_c, w_n, rtol=0, atol=1e-9)
+    assert rms_c == pytest.approx(rms_n, rel=1e-6, abs=1e-12)
+
+
+def test_degenerate_points_raise_like_numpy(monkeypatch):
+    # All points on a line: no circle. Both paths raise the exceptions fit_granule catches.
+    rows, cols = np.linspace(0, 10, 20), np.linspace(0, 5, 20)
+    for patch_native in (False, True):
+        if patch_native:
+            monkeypatch.setattr(granule, "_native", None)
+        with pytest.raises((ZeroDivisionError, np.linalg.LinAlgError, FloatingPointError)):
+            refine_circle(rows, cols, taubin_circle(rows, cols))
+        with pytest.raises(np.linalg.LinAlgError):
+            refine_circle(rows, cols, (1e9, 0.0, 1e9))
+
+
+def test_bad_buffers_are_refused_not_read_out_of_bounds():
+    native = granule._native
+    rows, cols = np.arange(5.0), np.arange(5.0)
+    with pytest.raises(ValueError, match="rows"):
+        native.taubin(rows.astype(np.float32), cols, 5)  # wrong dtype
+    with pytest.raises(ValueError, match="cols"):
+        native.taubin(rows, cols[:4].copy(), 5)  # shorter than claimed
+    with pytest.raises(ValueError, match="contiguous"):
+        native.taubin(rows[::2], cols[::2], 3)  # not contiguous
+    w, cov = np.empty(5), np.empty(9)
+    with pytest.raises(ValueError, match="cov_out"):
+        native.refine(rows, cols, 5, None, 0.0, 0.0, 1.0, 5, w, np.empty(8))
+    with pytest.raises(BufferError):
+        native.refine(rows, cols, 5, None, 0.0, 0.0, 1.0, 5, w, cov.tobytes())  # read-only output
+    prof = np.zeros((4, 6), np.float32)
+    ok = np.ones(4, bool)
+    d = np.zeros(4)
+    ids = np.arange(4)
+    out = np.empty(4)
+    with pytest.raises(ValueError, match="offsets"):
+        native.edge_scan(prof, 4, 6, ok, d, d, ids, np.zeros(5), 10.0, 0.5, 0.0, 0.0, np.inf, 3.6,
+                         1, 1, 1, out, out.copy(), ids.copy())
+
+
+def test_remap_profile_matches_what_edge_scan_expects():
+    # edge_scan reads the remap output as C-contiguous float32 rows (one per ray).
+    roi = _disc_roi((60.0, 55.0), 30.0)
+    grid = RayGrid.make(96, 7.0)
+    rays = grid.rays_outside(0.0)
+    prof = cv2.remap(roi, rays.col_offsets + 55.0, rays.row_offsets + 60.0, cv2.INTER_LINEAR)
+    assert prof.dtype == np.float32 and prof.flags.c_contiguous and prof.shape == rays.col_offsets.shape
+

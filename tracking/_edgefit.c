@@ -1,0 +1,399 @@
+/* Compiled inner loop of the granule fit (tracking/granule.py).
+
+   Three functions, each the exact twin of a NumPy function in granule.py, which stays the
+   reference (and is used where this module was not built):
+
+   edge_scan   the part of edge_points() after the remap: levels, outermost half-level
+               crossing per ray, the second pass for a whole outline, the film-surface cut;
+   taubin      taubin_circle();
+   refine      refine_circle() (Gauss-Newton with Tukey biweights, covariance).
+
+   The float32 arithmetic of the NumPy code (the comparison with the level and the crossing's
+   fraction, NumPy 2's promotion rules) is kept in float; the rest is double. Sums run in a
+   different order than NumPy's pairwise sums and BLAS products, so results agree with the
+   reference to rounding (tests/test_tracking/test_trk_native.py), not bit for bit.
+
+   Arrays are passed through the buffer protocol (C-contiguous, dtype and length checked), so
+   the module needs no NumPy headers. It holds the GIL: each call is microseconds. */
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- buffers ------------------------------------------------------------------------ */
+
+/* A C-contiguous buffer of `count` items of format `fmt` ("f", "d", "?", "q"/"l" for intp). */
+static int get_buffer(PyObject *obj, Py_buffer *view, const char *fmt, Py_ssize_t itemsize,
+                      Py_ssize_t count, int writable, const char *name)
+{
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0)
+        return -1;
+    const char *f = view->format ? view->format : "B";
+    if (*f == '<' || *f == '=' || *f == '@')
+        f++;
+    int ok = view->itemsize == itemsize && strchr(fmt, *f) != NULL && f[1] == '\0';
+    if (!ok || (count >= 0 && view->len != count * itemsize)) {
+        PyErr_Format(PyExc_ValueError, "%s: expected %zd contiguous items of format %s, got %zd bytes of '%s'",
+                     name, count, fmt, view->len, view->format ? view->format : "B");
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- order statistics ----------------------------------------------------------------- */
+
+/* The element of rank k (0-based) of v[0..n), partially reordering v (Hoare's selection). */
+static float select_rank_f(float *v, Py_ssize_t n, Py_ssize_t k)
+{
+    Py_ssize_t lo = 0, hi = n - 1;
+    while (lo < hi) {
+        float pivot = v[lo + (hi - lo) / 2];
+        Py_ssize_t i = lo, j = hi;
+        while (i <= j) {
+            while (v[i] < pivot) i++;
+            while (v[j] > pivot) j--;
+            if (i <= j) {
+                float t = v[i]; v[i] = v[j]; v[j] = t;
+                i++; j--;
+            }
+        }
+        if (k <= j) hi = j;
+        else if (k >= i) lo = i;
+        else return v[k];
+    }
+    return v[k];
+}
+
+static double select_rank_d(double *v, Py_ssize_t n, Py_ssize_t k)
+{
+    Py_ssize_t lo = 0, hi = n - 1;
+    while (lo < hi) {
+        double pivot = v[lo + (hi - lo) / 2];
+        Py_ssize_t i = lo, j = hi;
+        while (i <= j) {
+            while (v[i] < pivot) i++;
+            while (v[j] > pivot) j--;
+            if (i <= j) {
+                double t = v[i]; v[i] = v[j]; v[j] = t;
+                i++; j--;
+            }
+        }
+        if (k <= j) hi = j;
+        else if (k >= i) lo = i;
+        else return v[k];
+    }
+    return v[k];
+}
+
+/* fast_median(): the upper median, sorted[n // 2]. */
+static double upper_median_f(float *v, Py_ssize_t n) { return (double)select_rank_f(v, n, n / 2); }
+static double upper_median_d(double *v, Py_ssize_t n) { return select_rank_d(v, n, n / 2); }
+
+/* ---- edge_scan ------------------------------------------------------------------------ */
+
+/* _crossings(): on each ray the last sample below the level, where the ray starts dark and
+   ends bright; writes the rays (idx), the sample just inside (k) and the sub-sample radius. */
+static Py_ssize_t crossings(const float *prof, Py_ssize_t n_rays, Py_ssize_t n_s, const unsigned char *inside,
+                            const double *offsets, double radius, double step, double level,
+                            Py_ssize_t *idx, Py_ssize_t *k_out, double *r_edge)
+{
+    const float lv = (float)level;
+    const float tiny = (float)1e-6;
+    Py_ssize_t m = 0;
+    for (Py_ssize_t r = 0; r < n_rays; r++) {
+        const float *p = prof + r * n_s;
+        if (!inside[r] || !(p[0] < lv) || p[n_s - 1] < lv)
+            continue;
+        Py_ssize_t k = n_s - 2;
+        while (!(p[k] < lv))
+            k--;
+        float d = p[k + 1] - p[k];
+        float frac = (lv - p[k]) / (d > tiny ? d : tiny);
+        idx[m] = r;
+        k_out[m] = k;
+        r_edge[m] = (radius + offsets[k]) + (double)frac * step;
+        m++;
+    }
+    return m;
+}
+
+static PyObject *edge_scan(PyObject *self, PyObject *args)
+{
+    PyObject *o_prof, *o_inside, *o_drow, *o_dcol, *o_ids, *o_off, *o_rows, *o_cols, *o_out_ids;
+    Py_ssize_t n_rays, n_s, k3, k4, kout;
+    double radius, step, c_row, c_col, max_row, full_min;
+    if (!PyArg_ParseTuple(args, "OnnOOOOOddddddnnnOOO", &o_prof, &n_rays, &n_s, &o_inside, &o_drow, &o_dcol,
+                          &o_ids, &o_off, &radius, &step, &c_row, &c_col, &max_row, &full_min, &k3, &k4, &kout,
+                          &o_rows, &o_cols, &o_out_ids))
+        return NULL;
+    if (n_rays < 1 || n_s < 2) {
+        PyErr_SetString(PyExc_ValueError, "edge_scan: need at least one ray of two samples");
+        return NULL;
+    }
+    Py_buffer b[9];
+    int got = 0;
+    PyObject *result = NULL;
+    Py_ssize_t *idx = NULL, *ks = NULL;
+    double *r_edge = NULL;
+    float *scratch = NULL;
+    if (get_buffer(o_prof, &b[0], "f", 4, n_rays * n_s, 0, "prof") < 0) goto done; got++;
+    if (get_buffer(o_inside, &b[1], "?", 1, n_rays, 0, "inside") < 0) goto done; got++;
+    if (get_buffer(o_drow, &b[2], "d", 8, n_rays, 0, "d_row") < 0) goto done; got++;
+    if (get_buffer(o_dcol, &b[3], "d", 8, n_rays, 0, "d_col") < 0) goto done; got++;
+    if (get_buffer(o_ids, &b[4], "qln", sizeof(Py_ssize_t), n_rays, 0, "ray_ids") < 0) goto done; got++;
+    if (get_buffer(o_off, &b[5], "d", 8, n_s, 0, "offsets") < 0) goto done; got++;
+    if (get_buffer(o_rows, &b[6], "d", 8, n_rays, 1, "rows_out") < 0) goto done; got++;
+    if (get_buffer(o_cols, &b[7], "d", 8, n_rays, 1, "cols_out") < 0) goto done; got++;
+    if (get_buffer(o_out_ids, &b[8], "qln", sizeof(Py_ssize_t), n_rays, 1, "ids_out") < 0) goto done; got++;
+
+    const float *prof = b[0].buf;
+    const unsigned char *inside = b[1].buf;
+    const double *d_row = b[2].buf, *d_col = b[3].buf, *offsets = b[5].buf;
+    const Py_ssize_t *ray_ids = b[4].buf;
+    double *rows = b[6].buf, *cols = b[7].buf;
+    Py_ssize_t *out_ids = b[8].buf;
+
+    idx = malloc(n_rays * sizeof *idx);
+    ks = malloc(n_rays * sizeof *ks);
+    r_edge = malloc(n_rays * sizeof *r_edge);
+    scratch = malloc(2 * n_rays * sizeof *scratch);
+    if (!idx || !ks || !r_edge || !scratch) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    /* First pass: the level halfway between the medians of the rays' inner and outer ends. */
+    for (Py_ssize_t r = 0; r < n_rays; r++) {
+        scratch[2 * r] = prof[r * n_s];
+        scratch[2 * r + 1] = prof[r * n_s + 1];
+    }
+    double inner = upper_median_f(scratch, 2 * n_rays);
+    for (Py_ssize_t r = 0; r < n_rays; r++) {
+        scratch[2 * r] = prof[r * n_s + n_s - 2];
+        scratch[2 * r + 1] = prof[r * n_s + n_s - 1];
+    }
+    double level = 0.5 * (inner + upper_median_f(scratch, 2 * n_rays));
+    Py_ssize_t m = crossings(prof, n_rays, n_s, inside, offsets, radius, step, level, idx, ks, r_edge);
+    int full = (double)m >= full_min;
+    for (Py_ssize_t j = 0; full && j < m; j++)
+        if (c_row + d_row[idx[j]] * r_edge[j] >= max_row)
+            full = 0;
+    if (full) {
+        /* Second pass (whole outline): levels 3 px either side of the first crossings, the
+           inner one extrapolated to the edge from 3 and 4 px inside. */
+        double lv[3];
+        Py_ssize_t back[3] = {k3, k4, kout};
+        for (int q = 0; q < 3; q++) {
+            for (Py_ssize_t j = 0; j < m; j++) {
+                Py_ssize_t kk = q < 2 ? ks[j] - back[q] : ks[j] + 1 + back[q];
+                kk = kk < 0 ? 0 : (kk > n_s - 1 ? n_s - 1 : kk);
+                scratch[j] = prof[idx[j] * n_s + kk];
+            }
+            lv[q] = upper_median_f(scratch, m);
+        }
+        level = 0.5 * (lv[0] + 3.0 * (lv[0] - lv[1]) + lv[2]);
+        m = crossings(prof, n_rays, n_s, inside, offsets, radius, step, level, idx, ks, r_edge);
+    }
+    Py_ssize_t n = 0;
+    for (Py_ssize_t j = 0; j < m; j++) {
+        double row = c_row + d_row[idx[j]] * r_edge[j];
+        if (row < max_row) {
+            rows[n] = row;
+            cols[n] = c_col + d_col[idx[j]] * r_edge[j];
+            out_ids[n] = ray_ids[idx[j]];
+            n++;
+        }
+    }
+    result = PyLong_FromSsize_t(n);
+done:
+    free(idx);
+    free(ks);
+    free(r_edge);
+    free(scratch);
+    for (int i = 0; i < got; i++)
+        PyBuffer_Release(&b[i]);
+    return result;
+}
+
+/* ---- taubin --------------------------------------------------------------------------- */
+
+static PyObject *taubin(PyObject *self, PyObject *args)
+{
+    PyObject *o_rows, *o_cols;
+    Py_ssize_t n;
+    if (!PyArg_ParseTuple(args, "OOn", &o_rows, &o_cols, &n))
+        return NULL;
+    if (n < 3) {
+        PyErr_SetString(PyExc_ValueError, "taubin: need at least 3 points");
+        return NULL;
+    }
+    Py_buffer br, bc;
+    if (get_buffer(o_rows, &br, "d", 8, n, 0, "rows") < 0)
+        return NULL;
+    if (get_buffer(o_cols, &bc, "d", 8, n, 0, "cols") < 0) {
+        PyBuffer_Release(&br);
+        return NULL;
+    }
+    const double *rows = br.buf, *cols = bc.buf;
+    double mr = 0.0, mc = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        mr += rows[i];
+        mc += cols[i];
+    }
+    mr /= n;
+    mc /= n;
+    double mxx = 0, mxy = 0, mxz = 0, myy = 0, myz = 0, mzz = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double x = cols[i] - mc, y = rows[i] - mr, z = x * x + y * y;
+        mxx += x * x; mxy += x * y; mxz += x * z;
+        myy += y * y; myz += y * z; mzz += z * z;
+    }
+    PyBuffer_Release(&br);
+    PyBuffer_Release(&bc);
+    double inv_n = 1.0 / n;
+    mxx *= inv_n; mxy *= inv_n; mxz *= inv_n; myy *= inv_n; myz *= inv_n; mzz *= inv_n;
+    double mz = mxx + myy, cov_xy = mxx * myy - mxy * mxy;
+    double a3 = 4.0 * mz, a2 = -3.0 * mz * mz - mzz;
+    double a1 = mzz * mz + 4.0 * cov_xy * mz - mxz * mxz - myz * myz - mz * mz * mz;
+    double a0 = mxz * mxz * myy + myz * myz * mxx - mzz * cov_xy - 2.0 * mxz * myz * mxy + mz * mz * cov_xy;
+    double xn = 0.0, yn = INFINITY;
+    for (int it = 0; it < 20; it++) {
+        double y_old = yn;
+        yn = a0 + xn * (a1 + xn * (a2 + xn * a3));
+        if (fabs(yn) > fabs(y_old)) {
+            xn = 0.0;
+            break;
+        }
+        double x_old = xn;
+        xn = x_old - yn / (a1 + xn * (2.0 * a2 + 3.0 * xn * a3));
+        if (xn != 0.0 && fabs((xn - x_old) / xn) < 1e-12)
+            break;
+    }
+    double det = xn * xn - xn * mz + cov_xy;
+    if (det == 0.0 || !isfinite(det))
+        Py_RETURN_NONE;
+    double cx = (mxz * (myy - xn) - myz * mxy) / det / 2.0;
+    double cy = (myz * (mxx - xn) - mxz * mxy) / det / 2.0;
+    return Py_BuildValue("ddd", cy + mr, cx + mc, sqrt(cx * cx + cy * cy + mz));
+}
+
+/* ---- refine --------------------------------------------------------------------------- */
+
+static PyObject *refine(PyObject *self, PyObject *args)
+{
+    PyObject *o_rows, *o_cols, *o_shape, *o_w, *o_cov;
+    Py_ssize_t n;
+    double p0, p1, p2;
+    int n_iter;
+    if (!PyArg_ParseTuple(args, "OOnOdddiOO", &o_rows, &o_cols, &n, &o_shape, &p0, &p1, &p2, &n_iter, &o_w, &o_cov))
+        return NULL;
+    if (n < 1 || n_iter < 1) {
+        PyErr_SetString(PyExc_ValueError, "refine: need points and at least one iteration");
+        return NULL;
+    }
+    Py_buffer b[5];
+    int got = 0, has_shape = o_shape != Py_None;
+    PyObject *result = NULL;
+    double *work = NULL;
+    if (get_buffer(o_rows, &b[got], "d", 8, n, 0, "rows") < 0) goto done; got++;
+    if (get_buffer(o_cols, &b[got], "d", 8, n, 0, "cols") < 0) goto done; got++;
+    if (get_buffer(o_w, &b[got], "d", 8, n, 1, "weights_out") < 0) goto done; got++;
+    if (get_buffer(o_cov, &b[got], "d", 8, 9, 1, "cov_out") < 0) goto done; got++;
+    if (has_shape) {
+        if (get_buffer(o_shape, &b[got], "d", 8, n, 0, "shape_px") < 0) goto done;
+        got++;
+    }
+    const double *rows = b[0].buf, *cols = b[1].buf, *shape = has_shape ? b[4].buf : NULL;
+    double *w = b[2].buf, *cov = b[3].buf;
+    work = malloc(4 * n * sizeof *work);
+    if (!work) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    double *ur = work, *uc = work + n, *resid = work + 2 * n, *spare = work + 3 * n;
+    double inv[9] = {0};
+    for (int it = 0; it < n_iter; it++) {
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double dr = rows[i] - p0, dc = cols[i] - p1;
+            double dist = hypot(dr, dc) + 1e-12;
+            resid[i] = dist - p2 - (has_shape ? shape[i] : 0.0);
+            ur[i] = dr / dist;
+            uc[i] = dc / dist;
+            spare[i] = fabs(resid[i]);
+        }
+        /* Tukey biweight with c = 4.685 robust sigmas; 0.05 px floor (see granule.py). */
+        double scale = 1.4826 * upper_median_d(spare, n);
+        scale = scale > 0.05 ? scale : 0.05;
+        double inv_c = 1.0 / (4.685 * scale);
+        double a = 0, bb = 0, c = 0, e = 0, f = 0, ii = 0, g0 = 0, g1 = 0, g2 = 0;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double u = resid[i] * inv_c;
+            double wi = 1.0 - u * u;
+            wi = wi > 0.0 ? wi * wi : 0.0;
+            w[i] = wi;
+            double wr = wi * ur[i], wc = wi * uc[i];
+            a += wr * ur[i]; bb += wr * uc[i]; c += wr;
+            e += wc * uc[i]; f += wc; ii += wi;
+            g0 += wr * resid[i]; g1 += wc * resid[i]; g2 += wi * resid[i];
+        }
+        /* _inverse_3x3(): cofactors of the symmetric normal matrix. */
+        double co_a = e * ii - f * f, co_b = c * f - bb * ii, co_c = bb * f - c * e;
+        double det = a * co_a + bb * co_b + c * co_c;
+        if (!(fabs(det) > 1e-12 * fabs(a * e * ii))) {
+            result = Py_None;
+            Py_INCREF(result);
+            goto done;
+        }
+        double k = 1.0 / det, co_bf = (bb * c - a * f) * k;
+        inv[0] = co_a * k; inv[1] = co_b * k; inv[2] = co_c * k;
+        inv[3] = co_b * k; inv[4] = (a * ii - c * c) * k; inv[5] = co_bf;
+        inv[6] = co_c * k; inv[7] = co_bf; inv[8] = (a * e - bb * bb) * k;
+        double s0 = inv[0] * g0 + inv[1] * g1 + inv[2] * g2;
+        double s1 = inv[3] * g0 + inv[4] * g1 + inv[5] * g2;
+        double s2 = inv[6] * g0 + inv[7] * g1 + inv[8] * g2;
+        p0 += s0; p1 += s1; p2 += s2;
+        if (fmax(fabs(s0), fmax(fabs(s1), fabs(s2))) < 1e-3)
+            break;
+    }
+    /* Covariance at the last linearisation. */
+    double wsum = 0.0, wrr = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        wsum += w[i];
+        wrr += w[i] * resid[i] * resid[i];
+    }
+    double dof = wsum - 3.0 > 1.0 ? wsum - 3.0 : 1.0;
+    double var = wrr / dof;
+    for (int q = 0; q < 9; q++)
+        cov[q] = inv[q] * var;
+    result = Py_BuildValue("dddd", p0, p1, p2, sqrt(var));
+done:
+    free(work);
+    for (int i = 0; i < got; i++)
+        PyBuffer_Release(&b[i]);
+    return result;
+}
+
+/* ---- module --------------------------------------------------------------------------- */
+
+static PyMethodDef methods[] = {
+    {"edge_scan", edge_scan, METH_VARARGS,
+     "edge_scan(prof, n_rays, n_samples, inside, d_row, d_col, ray_ids, offsets_px, radius_px, step_px,\n"
+     "          centre_row, centre_col, max_row_px, full_min, k3, k4, k_out, rows_out, cols_out, ids_out)\n"
+     "--\n\nEdge points of edge_points() after the remap; returns how many were written."},
+    {"taubin", taubin, METH_VARARGS,
+     "taubin(rows, cols, n)\n--\n\nTaubin circle (row, col, radius), or None if degenerate."},
+    {"refine", refine, METH_VARARGS,
+     "refine(rows, cols, n, shape_px_or_None, row, col, radius, n_iter, weights_out, cov_out)\n--\n\n"
+     "Geometric circle fit (row, col, radius, rms); None if the normal matrix is singular."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "tracking._edgefit",
+    "Compiled twins of the granule fit's inner loops (see tracking/granule.py).", -1, methods,
+};
+
+PyMODINIT_FUNC PyInit__edgefit(void) { return PyModule_Create(&module); }
