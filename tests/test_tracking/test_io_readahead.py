@@ -2,7 +2,7 @@
 
 The read-ahead engages only for a consumer that spends time between frames (like the
 tracker), so the consumer here sleeps between reads; jumps back and forward, writes into
-returned frames and a close in the middle must not mix frames up.
+returned frames, a close in the middle, the prefetch hint and a fork must not mix frames up.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import cv2
+import pytest
 import numpy as np
 from io_files import make_frames, write_video
 
@@ -48,4 +49,51 @@ def test_frames_decoded_ahead_equal_a_plain_decode(tmp_path: Path) -> None:
     # the path under test was taken: the reader's decode-ahead thread exists
     assert any(t.name.startswith("decode-ahead") for t in threading.enumerate())
     np.testing.assert_array_equal(source[24], expected[24])
+    source.close()
+
+
+def test_prefetch_decodes_ahead_without_changing_frames_or_seeking(tmp_path: Path, monkeypatch) -> None:
+    path = write_video(tmp_path / "rec.avi", make_frames(N_FRAMES, SHAPE), 0)
+    expected = _plain_decode(path)
+    source = open_frames(path)
+    head = np.stack([source[i] for i in range(10)])  # read straight through: no read-ahead yet
+    seeks = []
+    original_set = cv2.VideoCapture.set
+    monkeypatch.setattr(cv2.VideoCapture, "set", lambda cap, prop, value: seeks.append(value) or original_set(cap, prop, value))
+    source.prefetch(25)  # not where the decoder stands: a hint never makes it seek or decode
+    assert source._queued() == 0 and not seeks
+    source.prefetch(10)
+    queued = source._queued()
+    assert queued == N_FRAMES - 10  # the small frames fit the byte budget whole
+    rest = np.stack([source[i] for i in range(10, N_FRAMES)])  # no work between: still in order
+    np.testing.assert_array_equal(np.concatenate([head, rest]), expected)
+    assert not seeks
+    source.close()
+
+
+def _read_in_child(source, indices, out) -> None:
+    out.put([source[i].tobytes() for i in indices])
+
+
+@pytest.mark.filterwarnings("ignore:This process .* is multi-threaded:DeprecationWarning")  # Python >= 3.12
+def test_a_forked_child_reads_a_source_whose_parent_was_decoding_ahead(tmp_path: Path) -> None:
+    # The child has a copy of the reader, not its decode-ahead thread: it must not wait for
+    # frames that thread would have given, and must read the right ones (by seeking).
+    context = pytest.importorskip("multiprocessing").get_context("fork")
+    path = write_video(tmp_path / "rec.avi", make_frames(N_FRAMES, SHAPE), 0)
+    expected = _plain_decode(path)
+    source = open_frames(path)
+    for index in range(5):
+        source[index]
+        time.sleep(5e-4)  # engages the read-ahead: reads of frames 5... are pending
+    assert source._queued() > 0
+    out = context.Queue()
+    child = context.Process(target=_read_in_child, args=(source, [5, 6, 20], out))
+    child.start()
+    got = out.get(timeout=30)
+    child.join(timeout=30)
+    assert child.exitcode == 0
+    for index, frame in zip([5, 6, 20], got):
+        assert frame == expected[index].tobytes(), f"frame {index}"
+    np.testing.assert_array_equal(source[5], expected[5])  # the parent goes on as before
     source.close()

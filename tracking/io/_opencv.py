@@ -27,11 +27,12 @@ recording); it is reported as ``container_fps`` and never used as the recording 
 from __future__ import annotations
 
 import os
+import queue
 import threading
 import time
-from collections import OrderedDict, deque
+import weakref
+from collections import OrderedDict
 from collections.abc import Iterator
-from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -97,10 +98,7 @@ class VideoSource(FrameSource):
         self._cap = cap
         self._lock = threading.Lock()
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
-        self._reader: ThreadPoolExecutor | None = None  # started on the first read ahead
-        self._reader_pid = os.getpid()
-        # cap.read() of frames self._next, self._next + 1, ... queued on the worker in order
-        self._ahead: deque[Future] = deque()
+        self._ahead: _DecodeAhead | None = None  # started on the first read ahead
         self._last_read = -2  # the frame last handed out after a decode
         self._handed_out_s = 0.0  # perf_counter() when it was handed out
         ok, first = cap.read()
@@ -109,6 +107,7 @@ class VideoSource(FrameSource):
             raise RecordingError(
                 path, "no frame could be decoded (unreadable codec or corrupt file)"
             )
+        self._decoded_like = (first.shape, first.dtype)  # what cap.read() fills
         first = _grey(first)
         self._shape = (int(first.shape[0]), int(first.shape[1]))
         self._dtype = first.dtype
@@ -137,7 +136,7 @@ class VideoSource(FrameSource):
             cap = self._cap
             if cap is None:
                 raise self._error("the recording has been closed")
-            while self._ahead and self._next <= index:
+            while self._queued() and self._next <= index:
                 self._take_ahead()
             if index in self._cache:
                 frame = self._cache[index]
@@ -168,56 +167,67 @@ class VideoSource(FrameSource):
         """Start decoding frames ``start``, ``start + 1``, ... ahead on the worker thread when
         the decoder stands at ``start`` (nothing otherwise: a hint never makes it seek)."""
         with self._lock:
-            if self._cap is not None and self._next <= start <= self._next + len(self._ahead):
+            if self._cap is not None and self._next <= start <= self._next + self._queued():
                 self._last_read = start - 1
                 self._queue_ahead()
 
+    def _live_ahead(self) -> _DecodeAhead | None:
+        """The decode-ahead thread of this process, if one runs."""
+        if self._ahead is not None and not self._ahead.alive():
+            # A forked child: the parent's thread and its frames are not here, and where the
+            # copied decoder stands is unknown.
+            self._ahead = None
+            self._next = -SKIP_BY_DECODING - 1
+        return self._ahead
+
+    def _queued(self) -> int:
+        """Frames asked of the decode-ahead thread and not yet taken."""
+        ahead = self._live_ahead()
+        return ahead.pending if ahead is not None else 0
+
     def _queue_ahead(self) -> None:
-        """Queue reads of the frames after the last one queued, up to ``READ_AHEAD_BYTES``."""
-        queued = self._next + len(self._ahead)
+        """Ask for the frames after the last one asked for, up to ``READ_AHEAD_BYTES`` ahead."""
+        if self._live_ahead() is None:
+            self._ahead = _DecodeAhead(self._cap)  # first use, or a forked child's own
+            # A source dropped without close() ends its thread (which holds only the capture).
+            weakref.finalize(self, self._ahead.stop_soon)
+        queued = self._next + self._ahead.pending
         most = max(READ_AHEAD_BYTES // (self._shape[0] * self._shape[1] * self._dtype.itemsize), 2)
-        for _ in range(min(most - len(self._ahead), self._n_frames - queued)):
-            self._ahead.append(self._worker().submit(self._cap.read))
+        for _ in range(min(most - self._ahead.pending, self._n_frames - queued)):
+            self._ahead.ask(np.empty(*self._decoded_like))
 
     def _take_ahead(self) -> None:
         """Wait for the oldest frame decoded ahead and cache it as frame ``self._next``. A
-        failed read leaves the position unknown: the rest is stopped and the next request
+        failed read leaves the position unknown: the rest is dropped and the next request
         seeks."""
-        try:
-            ok, frame = self._ahead.popleft().result()
-        except cv2.error:
-            ok, frame = False, None
+        ok, frame = self._ahead.take()
         if ok and frame is not None:
             self._remember(self._next, _grey(frame))
             self._next += 1
         else:
-            self._drop_ahead()
+            self._stop_ahead(keep=False)
             self._next = -SKIP_BY_DECODING - 1
 
-    def _stop_ahead(self) -> None:
-        """Cancel the reads ahead not yet started and cache the others: the decoder is then
-        idle and positioned at ``self._next``."""
-        for future in self._ahead:
-            future.cancel()
-        while self._ahead and not self._ahead[0].cancelled():
-            self._take_ahead()
-        self._ahead.clear()
-
-    def _drop_ahead(self) -> None:
-        """Cancel the reads ahead and wait for the one running; their frames are dropped."""
-        for future in self._ahead:
-            future.cancel()
-        for future in self._ahead:
-            if not future.cancelled():
-                future.exception()
-        self._ahead.clear()
-
-    def _worker(self) -> ThreadPoolExecutor:
-        """The decode-ahead thread of this process (a forked child starts its own)."""
-        if self._reader is None or self._reader_pid != os.getpid():
-            self._reader = ThreadPoolExecutor(max_workers=1, thread_name_prefix="decode-ahead")
-            self._reader_pid = os.getpid()
-        return self._reader
+    def _stop_ahead(self, keep: bool = True) -> None:
+        """Skip the reads ahead not yet started and wait for the one running. Its frame is
+        cached (``keep``), so the decoder is then idle at ``self._next``; a dropped or failed
+        frame leaves the position unknown and the next request seeks."""
+        if self._live_ahead() is None:
+            return
+        self._ahead.skipping = True
+        lost = False
+        while self._ahead.pending:
+            ok, frame = self._ahead.take()
+            if ok is None:  # skipped, never decoded
+                continue
+            if keep and not lost and ok and frame is not None:
+                self._remember(self._next, _grey(frame))
+                self._next += 1
+            else:
+                lost = True
+        self._ahead.skipping = False
+        if lost:
+            self._next = -SKIP_BY_DECODING - 1
 
     def _remember(self, index: int, frame: np.ndarray) -> None:
         self._cache[index] = frame
@@ -226,14 +236,67 @@ class VideoSource(FrameSource):
 
     def close(self) -> None:
         with self._lock:
-            self._drop_ahead()
-            if self._reader is not None and self._reader_pid == os.getpid():
-                self._reader.shutdown(wait=True)
-            self._reader = None
+            if self._live_ahead() is not None:
+                self._stop_ahead(keep=False)
+                self._ahead.stop()
+            self._ahead = None
             if self._cap is not None:
                 self._cap.release()
                 self._cap = None
             self._cache.clear()
+
+
+class _DecodeAhead:
+    """The decode-ahead thread of one capture: ``cap.read(buffer)`` for each buffer asked for,
+    in order, its ``(ok, frame)`` taken back in the same order.
+
+    Lean on purpose: the thread needs the GIL only to pass a buffer in and a result out (two
+    C-level ``SimpleQueue`` calls), and decodes into a buffer the consumer allocated, so OpenCV
+    never takes the GIL inside the decode to allocate one. Every hand-over of the GIL between
+    the threads costs the consumer time, which a thread pool's futures and locks multiply.
+    While ``skipping`` is set, buffers not yet started are answered ``(None, None)`` undecoded.
+    """
+
+    def __init__(self, cap: cv2.VideoCapture) -> None:
+        self._cap = cap
+        self._pid = os.getpid()
+        self._requests: queue.SimpleQueue[np.ndarray | None] = queue.SimpleQueue()
+        self._results: queue.SimpleQueue[tuple[bool | None, np.ndarray | None]] = queue.SimpleQueue()
+        self.pending = 0
+        self.skipping = False
+        self._thread = threading.Thread(target=self._run, name="decode-ahead", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while (buffer := self._requests.get()) is not None:
+            if self.skipping:
+                self._results.put((None, None))
+                continue
+            try:
+                self._results.put(self._cap.read(buffer))
+            except Exception:  # noqa: BLE001 - the consumer sees a failed read and seeks; the thread lives on
+                self._results.put((False, None))
+
+    def alive(self) -> bool:
+        """The thread runs in this process (a forked child has the object, not the thread)."""
+        return self._pid == os.getpid() and self._thread.is_alive()
+
+    def ask(self, buffer: np.ndarray) -> None:
+        self.pending += 1
+        self._requests.put(buffer)
+
+    def take(self) -> tuple[bool | None, np.ndarray | None]:
+        self.pending -= 1
+        return self._results.get()
+
+    def stop_soon(self) -> None:
+        """End the thread after the reads asked for, without waiting."""
+        self._requests.put(None)
+
+    def stop(self) -> None:
+        """End the thread (call with no read pending) and wait for it."""
+        self.stop_soon()
+        self._thread.join()
 
 
 @contextmanager
