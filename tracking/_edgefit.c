@@ -1,9 +1,11 @@
 /* Compiled inner loop of the granule fit (tracking/granule.py).
 
-   Three functions, each the exact twin of a NumPy function in granule.py, which stays the
+   Four functions, each the exact twin of a NumPy function in granule.py, which stays the
    reference (and is used where this module was not built):
 
-   edge_scan   the part of edge_points() after the remap: levels, outermost half-level
+   sample_rays _sample_rays_numpy(): the background-normalised region of interest sampled along
+               the rays (bilinear, border replicated), read straight from the camera frame;
+   edge_scan   the part of edge_points() after the sampling: levels, outermost half-level
                crossing per ray, the second pass for a whole outline, the film-surface cut;
    taubin      taubin_circle();
    refine      refine_circle() (Gauss-Newton with Tukey biweights, covariance).
@@ -14,7 +16,10 @@
    reference to rounding (tests/test_tracking/test_trk_native.py), not bit for bit.
 
    Arrays are passed through the buffer protocol (C-contiguous, dtype and length checked), so
-   the module needs no NumPy headers. It holds the GIL: each call is microseconds. */
+   the module needs no NumPy headers. sample_rays, the longest call (a few microseconds per
+   frame), releases the GIL while it computes on the buffers it holds: a video's decode-ahead
+   thread (tracking/io/_opencv.py) needs the GIL once per frame, and a frame loop that never
+   released it would starve that thread (measured: the tracker then waits for frames 4x longer). */
 
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -92,6 +97,107 @@ static double select_rank_d(double *v, Py_ssize_t n, Py_ssize_t k)
 /* fast_median(): the upper median, sorted[n // 2]. */
 static double upper_median_f(float *v, Py_ssize_t n) { return (double)select_rank_f(v, n, n / 2); }
 static double upper_median_d(double *v, Py_ssize_t n) { return select_rank_d(v, n, n / 2); }
+
+/* ---- sample_rays ---------------------------------------------------------------------- */
+
+/* Pixel (iy, ix) of the region, background-normalised as granule.FrameROI.image computes it:
+   float32(float32(pixel) * inv_background) * inv_gain, each product rounded to float. */
+#define NORMALISED(TYPE)                                                                        \
+    static inline float normalised_##TYPE(const void *frame, const float *inv_bg, Py_ssize_t at, float gain) \
+    {                                                                                           \
+        float v = (float)((const TYPE *)frame)[at];                                             \
+        if (inv_bg)                                                                             \
+            v = v * inv_bg[at];                                                                 \
+        return v * gain;                                                                        \
+    }
+typedef unsigned char u8;
+typedef unsigned short u16;
+NORMALISED(u8)
+NORMALISED(u16)
+NORMALISED(float)
+
+static PyObject *sample_rays(PyObject *self, PyObject *args)
+{
+    PyObject *o_frame, *o_inv, *o_drow, *o_dcol, *o_radii, *o_out;
+    Py_ssize_t frame_rows, frame_cols, r0, c0, h, w, n_rays, n_s;
+    float gain;
+    double cy, cx;
+    if (!PyArg_ParseTuple(args, "OnnOfnnnnddOOOnnO", &o_frame, &frame_rows, &frame_cols, &o_inv, &gain, &r0, &c0,
+                          &h, &w, &cy, &cx, &o_drow, &o_dcol, &o_radii, &n_rays, &n_s, &o_out))
+        return NULL;
+    if (h < 2 || w < 2 || r0 < 0 || c0 < 0 || r0 + h > frame_rows || c0 + w > frame_cols || n_rays < 1 || n_s < 1) {
+        PyErr_SetString(PyExc_ValueError, "sample_rays: the region must be at least 2 x 2 px and inside the frame");
+        return NULL;
+    }
+    Py_buffer b[6];
+    int got = 0;
+    PyObject *result = NULL;
+    Py_ssize_t n_px = frame_rows * frame_cols;
+    if (PyObject_GetBuffer(o_frame, &b[0], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) goto done;
+    got++;
+    const char *f = b[0].format ? b[0].format : "B";
+    if (*f == '<' || *f == '=' || *f == '@') f++;
+    int kind = (*f == 'B' && b[0].itemsize == 1) ? 1 : (*f == 'H' && b[0].itemsize == 2) ? 2
+             : (*f == 'f' && b[0].itemsize == 4) ? 4 : 0;
+    if (!kind || f[1] != '\0' || b[0].len != n_px * b[0].itemsize) {
+        PyErr_Format(PyExc_ValueError, "frame: expected %zd x %zd contiguous uint8, uint16 or float32 px", frame_rows, frame_cols);
+        goto done;
+    }
+    int has_inv = o_inv != Py_None;
+    if (has_inv) {
+        if (get_buffer(o_inv, &b[got], "f", 4, n_px, 0, "inv_background") < 0) goto done;
+        got++;
+    }
+    int k = got;
+    if (get_buffer(o_drow, &b[got], "d", 8, n_rays, 0, "d_row") < 0) goto done; got++;
+    if (get_buffer(o_dcol, &b[got], "d", 8, n_rays, 0, "d_col") < 0) goto done; got++;
+    if (get_buffer(o_radii, &b[got], "d", 8, n_s, 0, "radii") < 0) goto done; got++;
+    if (get_buffer(o_out, &b[got], "f", 4, n_rays * n_s, 1, "out") < 0) goto done; got++;
+    const void *frame = b[0].buf;
+    const float *inv = has_inv ? b[1].buf : NULL;
+    const double *d_row = b[k].buf, *d_col = b[k + 1].buf, *radii = b[k + 2].buf;
+    float *out = b[k + 3].buf;
+    Py_BEGIN_ALLOW_THREADS  /* see the module comment: the GIL for the decode-ahead thread */
+    for (Py_ssize_t r = 0; r < n_rays; r++) {
+        for (Py_ssize_t s = 0; s < n_s; s++) {
+            /* _sample_rays_numpy(): region coordinates, clamped (border replicated), bilinear. */
+            double y = cy + d_row[r] * radii[s], x = cx + d_col[r] * radii[s];
+            y = y < 0.0 ? 0.0 : (y > (double)(h - 1) ? (double)(h - 1) : y);
+            x = x < 0.0 ? 0.0 : (x > (double)(w - 1) ? (double)(w - 1) : x);
+            Py_ssize_t y0 = (Py_ssize_t)y, x0 = (Py_ssize_t)x;
+            y0 = y0 > h - 2 ? h - 2 : y0;
+            x0 = x0 > w - 2 ? w - 2 : x0;
+            double fy = y - (double)y0, fx = x - (double)x0;
+            Py_ssize_t at = (r0 + y0) * frame_cols + c0 + x0;
+            float v00, v01, v10, v11;
+            if (kind == 1) {
+                v00 = normalised_u8(frame, inv, at, gain);
+                v01 = normalised_u8(frame, inv, at + 1, gain);
+                v10 = normalised_u8(frame, inv, at + frame_cols, gain);
+                v11 = normalised_u8(frame, inv, at + frame_cols + 1, gain);
+            } else if (kind == 2) {
+                v00 = normalised_u16(frame, inv, at, gain);
+                v01 = normalised_u16(frame, inv, at + 1, gain);
+                v10 = normalised_u16(frame, inv, at + frame_cols, gain);
+                v11 = normalised_u16(frame, inv, at + frame_cols + 1, gain);
+            } else {
+                v00 = normalised_float(frame, inv, at, gain);
+                v01 = normalised_float(frame, inv, at + 1, gain);
+                v10 = normalised_float(frame, inv, at + frame_cols, gain);
+                v11 = normalised_float(frame, inv, at + frame_cols + 1, gain);
+            }
+            double top = (1.0 - fx) * v00 + fx * v01, bottom = (1.0 - fx) * v10 + fx * v11;
+            out[r * n_s + s] = (float)((1.0 - fy) * top + fy * bottom);
+        }
+    }
+    Py_END_ALLOW_THREADS
+    result = Py_None;
+    Py_INCREF(result);
+done:
+    for (int i = 0; i < got; i++)
+        PyBuffer_Release(&b[i]);
+    return result;
+}
 
 /* ---- edge_scan ------------------------------------------------------------------------ */
 
@@ -379,6 +485,10 @@ done:
 /* ---- module --------------------------------------------------------------------------- */
 
 static PyMethodDef methods[] = {
+    {"sample_rays", sample_rays, METH_VARARGS,
+     "sample_rays(frame, frame_rows, frame_cols, inv_background_or_None, inv_gain, r0, c0, h, w, cy, cx,\n"
+     "            d_row, d_col, radii_px, n_rays, n_samples, out)\n--\n\n"
+     "Bilinear samples of the normalised region along the rays into out (n_rays x n_samples float32)."},
     {"edge_scan", edge_scan, METH_VARARGS,
      "edge_scan(prof, n_rays, n_samples, inside, d_row, d_col, ray_ids, offsets_px, radius_px, step_px,\n"
      "          centre_row, centre_col, max_row_px, full_min, k3, k4, k_out, rows_out, cols_out, ids_out)\n"

@@ -95,8 +95,8 @@ class RayGrid:
         object.__setattr__(self, "_subsets", {})
 
     def rays_outside(self, excluded_half_angle_rad: float) -> "_RaySubset":
-        """The rays at least ``excluded_half_angle_rad`` from straight down, with their sample
-        offsets ready for one remap (built once per distinct subset)."""
+        """The rays at least ``excluded_half_angle_rad`` from straight down (built once per
+        distinct subset)."""
         if excluded_half_angle_rad <= 0.0:  # every angle from straight down is >= 0: all rays
             key = self.from_down_rad.size
             keep = None
@@ -124,18 +124,15 @@ class _RaySubset:
     """The rays of a RayGrid that an exclusion leaves, laid out for :func:`edge_points`.
 
     ``ids`` index the grid; ``d_row``, ``d_col`` are their unit directions; ``dirs_xy`` (n, 2)
-    the same as (col, row); ``col_offsets``, ``row_offsets`` (n, n_samples) float32 the sample
-    offsets from the ray's point at the predicted radius (the remap maps after one addition
-    each); ``reach_xy`` (n, 2) how far a ray's ends lie from that point along each axis,
-    and ``half_length_px`` along the ray, px; ``all_true`` (n,) a mask of all rays (read-only).
+    the same as (col, row); ``reach_xy`` (n, 2) how far a ray's ends lie from its point at the
+    predicted radius along each axis, and ``half_length_px`` along the ray, px; ``all_true``
+    (n,) a mask of all rays (read-only).
     """
 
     ids: np.ndarray
     d_row: np.ndarray
     d_col: np.ndarray
     dirs_xy: np.ndarray
-    col_offsets: np.ndarray
-    row_offsets: np.ndarray
     reach_xy: np.ndarray
     half_length_px: float
     all_true: np.ndarray
@@ -145,17 +142,103 @@ class _RaySubset:
         ids = np.nonzero(keep)[0]
         d_row, d_col = grid.d_row[ids], grid.d_col[ids]
         dirs_xy = np.stack([d_col, d_row], axis=1)
-        col_offsets = (d_col[:, None] * grid.offsets_px[None, :]).astype(np.float32)
-        row_offsets = (d_row[:, None] * grid.offsets_px[None, :]).astype(np.float32)
         half_length = float(np.abs(grid.offsets_px).max())
         all_true = np.ones(ids.size, bool)
         all_true.flags.writeable = False
-        return cls(ids, d_row, d_col, dirs_xy, col_offsets, row_offsets, np.abs(dirs_xy) * half_length,
-                   half_length, all_true)
+        return cls(ids, d_row, d_col, dirs_xy, np.abs(dirs_xy) * half_length, half_length, all_true)
+
+
+class FrameROI:
+    """A region of interest of a camera frame, normalised by the background only where read.
+
+    The normalised value of a pixel is ``float32(float32(pixel) * inv_background) * inv_gain``
+    (1 = empty scene, 0 = opaque), each product rounded to float32. :func:`edge_points` samples
+    it along its rays straight from the frame; :attr:`image` is the whole region (the bridge's
+    neck search), computed once when first asked for.
+
+    Parameters
+    ----------
+    frame : ndarray, (rows, cols)
+        The camera frame (uint8 / uint16 read straight by the compiled sampler; other dtypes
+        through :attr:`image`).
+    inv_background : ndarray, float32, (rows, cols)
+        1 / the background model.
+    inv_gain : float
+        1 / this frame's lamp gain.
+    r0, r1, c0, c1 : int
+        Rows ``r0:r1`` and columns ``c0:c1`` of the frame, at least 2 x 2.
+    """
+
+    __slots__ = ("frame", "inv_background", "inv_gain", "r0", "r1", "c0", "c1", "_image")
+
+    def __init__(self, frame: np.ndarray, inv_background: np.ndarray, inv_gain: float,
+                 r0: int, r1: int, c0: int, c1: int) -> None:
+        self.frame, self.inv_background, self.inv_gain = frame, inv_background, np.float32(inv_gain)
+        self.r0, self.r1, self.c0, self.c1 = r0, r1, c0, c1
+        self._image: np.ndarray | None = None
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """Row and column of the region's first pixel in the frame, px."""
+        return float(self.r0), float(self.c0)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.r1 - self.r0, self.c1 - self.c0
+
+    @property
+    def image(self) -> np.ndarray:
+        """The normalised region, float32, (r1 - r0, c1 - c0)."""
+        if self._image is None:
+            rows, cols = slice(self.r0, self.r1), slice(self.c0, self.c1)
+            self._image = np.multiply(self.frame[rows, cols], self.inv_background[rows, cols], dtype=np.float32)
+            self._image *= self.inv_gain
+        return self._image
+
+
+def _sample_rays(norm: np.ndarray | FrameROI, origin: tuple[float, float], centre: tuple[float, float],
+                 radii: np.ndarray, d_row: np.ndarray, d_col: np.ndarray) -> np.ndarray:
+    """The normalised region along each ray at the radii ``radii``, float32 (n_rays, n_radii):
+    bilinear interpolation, the region's border replicated beyond its edge."""
+    cy, cx = centre[0] - origin[0], centre[1] - origin[1]
+    if _native is not None:
+        if isinstance(norm, FrameROI):
+            frame, inv, gain, r0, c0 = norm.frame, norm.inv_background, norm.inv_gain, norm.r0, norm.c0
+        else:
+            frame, inv, gain, r0, c0 = norm, None, 1.0, 0, 0
+        if frame.dtype in _SAMPLED_DTYPES and frame.flags.c_contiguous and (inv is None or inv.flags.c_contiguous):
+            h, w = norm.shape
+            out = np.empty((d_row.size, radii.size), np.float32)
+            _native.sample_rays(frame, frame.shape[0], frame.shape[1], inv, gain, r0, c0, h, w, cy, cx,
+                                d_row, d_col, radii, d_row.size, radii.size, out)
+            return out
+    image = norm.image if isinstance(norm, FrameROI) else norm
+    return _sample_rays_numpy(np.asarray(image, np.float32), cy, cx, radii, d_row, d_col)
+
+
+#: Frame dtypes the compiled sampler reads itself.
+_SAMPLED_DTYPES = (np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float32))
+
+
+def _sample_rays_numpy(image: np.ndarray, cy: float, cx: float, radii: np.ndarray,
+                       d_row: np.ndarray, d_col: np.ndarray) -> np.ndarray:
+    """:func:`_sample_rays` in NumPy (the reference of tracking/_edgefit.c's ``sample_rays``),
+    on the normalised region ``image``, the centre at (``cy``, ``cx``) in its pixels."""
+    h, w = image.shape
+    y = np.clip(cy + d_row[:, None] * radii[None, :], 0.0, h - 1.0)
+    x = np.clip(cx + d_col[:, None] * radii[None, :], 0.0, w - 1.0)
+    y0 = np.minimum(y.astype(np.intp), h - 2)  # truncation is the floor: y >= 0
+    x0 = np.minimum(x.astype(np.intp), w - 2)
+    fy, fx = y - y0, x - x0
+    flat = image.ravel()
+    at = y0 * w + x0
+    top = (1.0 - fx) * flat[at] + fx * flat[at + 1]
+    bottom = (1.0 - fx) * flat[at + w] + fx * flat[at + w + 1]
+    return ((1.0 - fy) * top + fy * bottom).astype(np.float32)
 
 
 def edge_points(
-    norm: np.ndarray,
+    norm: np.ndarray | FrameROI,
     origin: tuple[float, float],
     centre: tuple[float, float],
     radius_px: float,
@@ -168,10 +251,10 @@ def edge_points(
 
     Parameters
     ----------
-    norm : ndarray, float32, (h, w)
-        Background-normalised region of interest (1 = empty scene, 0 = opaque).
+    norm : ndarray, float32, (h, w), or FrameROI
+        Background-normalised region of interest (1 = empty scene, 0 = opaque), at least 2 x 2.
     origin : (float, float)
-        Row and column of ``norm[0, 0]`` in the frame, px.
+        Row and column of ``norm[0, 0]`` in the frame (a FrameROI's :attr:`~FrameROI.origin`), px.
     centre : (float, float)
         Predicted centre (row, col) in frame coordinates, px.
     radius_px : float
@@ -196,12 +279,6 @@ def edge_points(
     d_row, d_col, ray_ids = rays.d_row, rays.d_col, rays.ids
     radii = radius_px + grid.offsets_px
     h, w = norm.shape
-    # Each ray's point at the predicted radius, ROI coordinates (col, row); all samples of all
-    # rays come from one remap.
-    base_xy = np.array([centre[1] - origin[1], centre[0] - origin[0]]) + rays.dirs_xy * radius_px
-    base32 = base_xy.astype(np.float32)
-    map_col = rays.col_offsets + base32[:, 0:1]
-    map_row = rays.row_offsets + base32[:, 1:2]
     # A ray is a straight segment: it lies in the region iff both its ends do.
     # Every ray lies within radius + its half length of the centre: test that disc first.
     r_out = radius_px + rays.half_length_px
@@ -209,8 +286,10 @@ def edge_points(
     if r_out <= x <= w - 1.0 - r_out and r_out <= y <= h - 1.0 - r_out:
         inside = rays.all_true
     else:
+        # Each ray's point at the predicted radius, region coordinates (col, row).
+        base_xy = np.array([x, y]) + rays.dirs_xy * radius_px
         inside = np.all((base_xy >= rays.reach_xy) & (base_xy <= np.array([w - 1.0, h - 1.0]) - rays.reach_xy), axis=1)
-    prof = cv2.remap(norm, map_col, map_row, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    prof = _sample_rays(norm, origin, centre, radii, d_row, d_col)
     # The edge of a dark disc under any symmetric blur is where the profile crosses halfway
     # between the disc's level just inside the edge and the background's just outside. The
     # first pass takes the levels at the ends of the rays (medians over the rays). A backlit
@@ -264,7 +343,7 @@ def _crossings(
     last_dark = n_s - 1 - below_reversed.argmax(axis=1)
     idx = (inside & below_reversed[:, -1] & (last_dark < n_s - 1)).nonzero()[0]
     k = last_dark[idx]
-    flat = prof.ravel()  # prof is C-contiguous (a remap's output): a view
+    flat = prof.ravel()  # prof is C-contiguous (a new array): a view
     at = idx * n_s + k
     p0 = flat[at]
     p1 = flat[at + 1]

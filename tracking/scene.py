@@ -7,6 +7,7 @@ right; the centre of pixel (0, 0) is at row 0.0, col 0.0.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -101,7 +102,7 @@ def frame_gain(frame: np.ndarray, background: np.ndarray) -> float:
     return cur / ref if ref > 0 else 1.0
 
 
-def estimate_background(frames: np.ndarray) -> Background:
+def estimate_background(frames: np.ndarray | Sequence[np.ndarray]) -> Background:
     """Background of the empty scene from frames spread over the recording.
 
     A granule is dark on a bright background and moves, so at every pixel the brightest samples
@@ -114,8 +115,9 @@ def estimate_background(frames: np.ndarray) -> Background:
 
     Parameters
     ----------
-    frames : ndarray, (n, rows, cols)
-        Frames sampled evenly over the recording (16-32 are plenty), camera units.
+    frames : ndarray, (n, rows, cols), or sequence of n (rows, cols) arrays
+        Frames sampled evenly over the recording (16-32 are plenty), camera units. A sequence
+        is never stacked into one array (fresh memory is the model's largest cost).
 
     Returns
     -------
@@ -126,20 +128,23 @@ def estimate_background(frames: np.ndarray) -> Background:
     ValueError
         If fewer than 2 frames are given or they are not a 3-D stack.
     """
-    frames = np.asarray(frames)
-    if frames.ndim != 3 or frames.shape[0] < 2:
-        raise ValueError(f"estimate_background needs a (n >= 2, rows, cols) stack, got shape {frames.shape}")
-    levels = _row_percentile(frames[:, ::4, ::4].reshape(frames.shape[0], -1), _GAIN_PERCENTILE)
+    if not isinstance(frames, np.ndarray):
+        frames = [np.asarray(f) for f in frames]
+    shapes = {f.shape for f in frames}
+    if len(frames) < 2 or len(shapes) != 1 or len(next(iter(shapes))) != 2:
+        got = frames.shape if isinstance(frames, np.ndarray) else f"{len(frames)} frames of shapes {sorted(shapes)}"
+        raise ValueError(f"estimate_background needs n >= 2 frames of one (rows, cols) shape, got {got}")
+    levels = _row_percentile(np.stack([f[::4, ::4].ravel() for f in frames]), _GAIN_PERCENTILE)
     gains = (levels / np.median(levels)).astype(np.float32)
-    n = frames.shape[0]
+    n = len(frames)
     # Frame by frame into reused buffers: the gain-corrected float32 stack is never stored (it
     # was the model's largest cost: fresh memory for 4 bytes x samples x pixels). A sample is
     # the frame converted to float32 and divided by its gain, the same numbers in every pass.
-    sample = np.empty(frames.shape[1:], np.float32)
+    sample = np.empty(frames[0].shape, np.float32)
     top = np.divide(frames[0], gains[0], dtype=np.float32)
     for k in range(1, n):
         np.maximum(top, np.divide(frames[k], gains[k], out=sample, dtype=np.float32), out=top)
-    noise = _temporal_noise(np.divide(frames[:, ::8, ::8], gains[:, None, None], dtype=np.float32))
+    noise = _temporal_noise(np.divide(np.stack([f[::8, ::8] for f in frames]), gains[:, None, None], dtype=np.float32))
     band = np.maximum(4.0 * noise, 0.02 * top)
     if n >= 3:
         # A granule's specular core is brighter than the backlight: where one sample stands
@@ -147,7 +152,7 @@ def estimate_background(frames: np.ndarray) -> Background:
         # median of 32 x 32 px blocks), that sample is core light and the next one is the scene.
         bright = np.nonzero(top > 1.1 * _block_median(top, 32))
         if bright[0].size:
-            at_bright = np.divide(frames[:, bright[0], bright[1]], gains[:, None], dtype=np.float32)
+            at_bright = np.divide(np.stack([f[bright] for f in frames]), gains[:, None], dtype=np.float32)
             second = np.partition(at_bright, -2, axis=0)[-2]
             lit = top[bright] - second > band[bright]
             top[bright[0][lit], bright[1][lit]] = second[lit]

@@ -28,7 +28,7 @@ from tqdm import tqdm
 from tracking._validate import FrameAccess, check_fraction, check_positive, frame_access
 from tracking.bridge import NeckMeasurement, continues_bridge, find_rupture, measure_neck
 from tracking.errors import TrackFailure
-from tracking.granule import SYSTEMATIC_PX, CircleFit, RayGrid, coarse_find, fast_median, fit_granule
+from tracking.granule import SYSTEMATIC_PX, CircleFit, FrameROI, RayGrid, coarse_find, fast_median, fit_granule
 from tracking.scene import Background, SceneLines, estimate_background, find_scene_lines, sorted_median
 
 #: Columns of the Track table, in order (units in the names; see :func:`track_recording`).
@@ -230,13 +230,6 @@ class _Loop:
         self.n_decoded = 0
 
     # -- per frame ------------------------------------------------------------------------
-    def normalised(self, frame: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
-        """Background-normalised ROI, flicker removed (gain from a sparse grid of bright pixels,
-        measured once per frame)."""
-        roi = np.multiply(frame[r0:r1, c0:c1], self.inv_bg[r0:r1, c0:c1], dtype=np.float32)
-        roi *= self.frame_inv_gain(frame)
-        return roi
-
     def frame_inv_gain(self, frame: np.ndarray) -> np.float32:
         """1 / lamp gain of the current frame (median over the sparse grid of bright pixels),
         measured once per frame."""
@@ -259,7 +252,7 @@ class _Loop:
         return r1 + (r1 - r0) * k, c1 + (c1 - c0) * k, rad
 
     def fit(self, frame: np.ndarray, guess: tuple[float, float, float] | None,
-            retry: bool = True) -> tuple[CircleFit | None, Any]:
+            retry: bool = True) -> tuple[CircleFit | None, FrameROI | None]:
         rows, cols = self.access.shape
         s = self.settings
         if guess is None:
@@ -276,10 +269,12 @@ class _Loop:
         c0, c1 = max(int(col - side), 0), min(int(math.ceil(col + side)) + 1, cols)
         if r1 - r0 < 8 or c1 - c0 < 8:
             return None, None
-        norm = self.normalised(frame, r0, r1, c0, c1)
+        # Background-normalised and flicker-corrected (the gain from a sparse grid of bright
+        # pixels, measured once per frame) only where read.
+        roi = FrameROI(frame, self.inv_bg, self.frame_inv_gain(frame), r0, r1, c0, c1)
         excl = self.exclusion_rad(rad)
         # On a part of the outline only, the fit places the granule's own shape, not a circle.
-        fit = fit_granule(norm, (float(r0), float(c0)), (row, col), rad, self.grid,
+        fit = fit_granule(roi, roi.origin, (row, col), rad, self.grid,
                           max_row_px=surface - margin, excluded_half_angle_rad=excl,
                           shape_px=self.shape.template(), shape_below_arc=_WHOLE_ARC)
         if retry and fit is not None and math.hypot(fit.row_px - row, fit.col_px - col) > 0.5 * s.edge_search_px:
@@ -287,7 +282,7 @@ class _Loop:
             return self.fit(frame, (fit.row_px, fit.col_px, fit.radius_px), retry=False)
         if fit is not None and not self.plausible(fit):
             fit = None
-        return fit, (norm, r0, c0)
+        return fit, roi
 
     def exclusion_rad(self, radius_px: float) -> float:
         """Half angle around straight down whose edge points are not used: the bridge
@@ -326,14 +321,13 @@ class _Loop:
     def bridge_active(self) -> bool:
         return self.bridge_wanted and self.impacted and self.rupture_seen_frame is None
 
-    def neck(self, fit: CircleFit, roi: Any) -> NeckMeasurement | None:
-        norm, r0, c0 = roi
+    def neck(self, fit: CircleFit, roi: FrameROI) -> NeckMeasurement | None:
         surface = self.lines.surface_row_at(fit.col_px)
         # Skip the bridge's top (granule meniscus) and foot (film meniscus): a couple of px each.
         top = fit.row_px + fit.radius_px + 2.0
         bottom = surface - 2.0
         # The neck may be nearly as wide as the granule and the foot wider: search +-1.5 R.
-        m = measure_neck(norm, (float(r0), float(c0)), top, bottom, fit.col_px, 1.5 * fit.radius_px,
+        m = measure_neck(roi.image, roi.origin, top, bottom, fit.col_px, 1.5 * fit.radius_px,
                          self.noise_norm, self.dark_deficit, granule=(fit.row_px, fit.radius_px))
         if m is not None and math.isfinite(m.dark_deficit):
             self.dark_deficit = m.dark_deficit
@@ -403,7 +397,7 @@ def track_recording(
         # granule has moved or left by then) show them.
         for i in tail:
             cached[i] = np.asarray(access.frames[i])
-        samples = np.concatenate([samples, np.stack([cached[i] for i in tail])])
+        samples += [cached[i] for i in tail]
         background = estimate_background(samples)
         lines = find_scene_lines(background)
     dry = lines.dry if expect_bridge is None else (lines.dry and not expect_bridge)
@@ -438,7 +432,7 @@ def track_recording(
 _CACHE_BYTES = 64 * 2**20
 
 
-def _background_samples(access: FrameAccess, n_samples: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+def _background_samples(access: FrameAccess, n_samples: int) -> tuple[list[np.ndarray], dict[int, np.ndarray]]:
     """Frames for the background model, read in order (no reader has to seek back and forth).
 
     ``n_samples`` frames evenly among the first ``4 * n_samples``, read in order as the loop
@@ -448,7 +442,7 @@ def _background_samples(access: FrameAccess, n_samples: int) -> tuple[np.ndarray
 
     Returns
     -------
-    samples : ndarray, (n, rows, cols)
+    samples : list of ndarray, (rows, cols)
     cached : dict
         Frame index -> frame of every frame read (the loop does not read them again).
     """
@@ -465,7 +459,7 @@ def _background_samples(access: FrameAccess, n_samples: int) -> tuple[np.ndarray
             cached[i] = frame
         if i % stride == 0:
             samples.append(frame)
-    return np.stack(samples), cached
+    return samples, cached
 
 
 #: More dark pixels than this in the background above the film surface are the granule that

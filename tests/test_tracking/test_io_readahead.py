@@ -7,6 +7,8 @@ returned frames, a close in the middle, the prefetch hint and a fork must not mi
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -97,3 +99,22 @@ def test_a_forked_child_reads_a_source_whose_parent_was_decoding_ahead(tmp_path:
         assert frame == expected[index].tobytes(), f"frame {index}"
     np.testing.assert_array_equal(source[5], expected[5])  # the parent goes on as before
     source.close()
+
+
+def test_a_source_left_open_with_reads_pending_does_not_abort_the_interpreter(tmp_path: Path) -> None:
+    # OpenCV aborts the process ("terminate called without an active exception") when it is
+    # torn down under a running decode: an unclosed source must end its thread at exit.
+    path = write_video(tmp_path / "rec.avi", make_frames(200, (256, 256)), 0)  # reads take a while
+    script = f"""
+import time
+from tracking.io import open_frames
+source = open_frames({str(path)!r})
+for i in range(5):
+    source[i]
+    time.sleep(5e-4)
+assert source._queued() > 0
+raise SystemExit(3)
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 3, done.stderr
+    assert "terminate" not in done.stderr

@@ -1,7 +1,8 @@
 """The compiled inner loops (tracking/_edgefit.c) against their NumPy twins in tracking/granule.py.
 
-The NumPy code is the reference (it runs where the extension was not built). The C code sums in
-another order than NumPy's pairwise sums and BLAS products, so the two agree to rounding: edge
+The NumPy code is the reference (it runs where the extension was not built). Ray samples agree
+bit for bit (the same float32 and double operations in the same order). The C code sums in
+another order than NumPy's pairwise sums and BLAS products, so the rest agrees to rounding: edge
 points to 1e-9 px (in practice bit for bit: the float32 steps are done in float32 in both),
 circle fits to 1e-9 px, and whole tracks to 1e-8 px (rounding differences of the fits feed the
 next frame's prediction, i.e. where its rays are cast, which moves the edge points by far less).
@@ -9,7 +10,6 @@ next frame's prediction, i.e. where its rays are cast, which moves the edge poin
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -140,11 +140,41 @@ def test_bad_buffers_are_refused_not_read_out_of_bounds():
                          1, 1, 1, out, out.copy(), ids.copy())
 
 
-def test_remap_profile_matches_what_edge_scan_expects():
-    # edge_scan reads the remap output as C-contiguous float32 rows (one per ray).
-    roi = _disc_roi((60.0, 55.0), 30.0)
-    grid = RayGrid.make(96, 7.0)
-    rays = grid.rays_outside(0.0)
-    prof = cv2.remap(roi, rays.col_offsets + 55.0, rays.row_offsets + 60.0, cv2.INTER_LINEAR)
-    assert prof.dtype == np.float32 and prof.flags.c_contiguous and prof.shape == rays.col_offsets.shape
+@settings(max_examples=60, deadline=None)
+@given(
+    dtype=st.sampled_from(["uint8", "uint16", "float32"]), c_row=st.floats(-20.0, 140.0),
+    c_col=st.floats(-20.0, 130.0), radius=st.floats(5.0, 40.0), gain=st.floats(0.5, 2.0),
+    bounds=st.tuples(st.integers(0, 40), st.integers(2, 80), st.integers(0, 40), st.integers(2, 70)),
+    seed=st.integers(0, 2**16),
+)
+def test_ray_samples_agree(dtype, c_row, c_col, radius, gain, bounds, seed):
+    # Straight from the camera frame (normalised on the fly) against the normalised region in
+    # NumPy: any region in the frame, rays running off its border (replicated), any gain.
+    rng = np.random.default_rng(seed)
+    top = 4095 if dtype == "uint16" else 255
+    frame = rng.integers(0, top + 1, (130, 120)).astype(dtype)
+    inv_bg = (1.0 / rng.uniform(0.5 * top, top, frame.shape)).astype(np.float32)
+    r0, h, c0, w = bounds
+    roi = granule.FrameROI(frame, inv_bg, gain, r0, r0 + h, c0, c0 + w)
+    grid = RayGrid.make(48, 7.0)
+    radii = radius + grid.offsets_px
+    centre = (c_row, c_col)
+    native = granule._sample_rays(roi, roi.origin, centre, radii, grid.d_row, grid.d_col)
+    reference = granule._sample_rays_numpy(roi.image, c_row - r0, c_col - c0, radii, grid.d_row, grid.d_col)
+    np.testing.assert_array_equal(native, reference)
 
+
+def test_ray_samples_are_bilinear_and_replicate_the_border():
+    # A linear ramp is reproduced exactly by bilinear interpolation; beyond the region's edge
+    # the edge pixel's value holds.
+    image = np.add.outer(np.arange(20.0), 0.5 * np.arange(30.0)).astype(np.float32)
+    d_row, d_col = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    radii = np.array([0.25, 3.5, 50.0])
+    for native in (granule._native, None):
+        saved, granule._native = granule._native, native
+        try:
+            prof = granule._sample_rays(image, (0.0, 0.0), (5.0, 6.0), radii, d_row, d_col)
+        finally:
+            granule._native = saved
+        np.testing.assert_allclose(prof[0], [5.25 + 3.0, 8.5 + 3.0, 19.0 + 3.0], rtol=1e-6)
+        np.testing.assert_allclose(prof[1], [5.0 + 3.125, 5.0 + 4.75, 5.0 + 14.5], rtol=1e-6)

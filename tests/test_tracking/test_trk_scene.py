@@ -56,6 +56,10 @@ def test_background_survives_a_granule_that_sticks():
         gain = 1 + 0.05 * np.sin(k)
         frames.append(np.where(disc, 15.0, empty) * gain + rng.normal(0, 1.5, empty.shape))
     bg = estimate_background(np.array(frames))
+    # A list of frames (what the tracker passes: never stacked) gives the same model.
+    from_list = estimate_background(frames)
+    np.testing.assert_array_equal(from_list.image, bg.image)
+    assert from_list.noise == bg.noise
     under = (rows - 180.0) ** 2 + (cols - 100) ** 2 < 30**2
     # Within 3 % of the empty scene where the granule rests (gain normalisation and the noise
     # band keep a few per cent), and the noise estimate is the injected 1.5 grey levels.
@@ -65,8 +69,10 @@ def test_background_survives_a_granule_that_sticks():
 
 
 def test_bad_input():
-    with pytest.raises(ValueError, match="needs a"):
+    with pytest.raises(ValueError, match="needs n >= 2 frames"):
         estimate_background(np.zeros((1, 10, 10)))
+    with pytest.raises(ValueError, match="shapes"):
+        estimate_background([np.zeros((10, 10)), np.zeros((10, 12))])
     flat = Background(np.full((128, 128), 200.0, np.float32), 1.0, 1)
     with pytest.raises(TrackFailure, match="no wall found"):
         find_scene_lines(flat)

@@ -189,8 +189,10 @@ class VideoSource(FrameSource):
         """Ask for the frames after the last one asked for, up to ``READ_AHEAD_BYTES`` ahead."""
         if self._live_ahead() is None:
             self._ahead = _DecodeAhead(self._cap)  # first use, or a forked child's own
-            # A source dropped without close() ends its thread (which holds only the capture).
-            weakref.finalize(self, self._ahead.stop_soon)
+            # A source dropped without close(), or still open at exit, ends its thread (which
+            # holds only the capture) before the capture goes: OpenCV aborts the process if
+            # it is torn down under a running decode.
+            self._end_ahead = weakref.finalize(self, self._ahead.shutdown)
         queued = self._next + self._ahead.pending
         most = max(READ_AHEAD_BYTES // (self._shape[0] * self._shape[1] * self._dtype.itemsize), 2)
         for _ in range(min(most - self._ahead.pending, self._n_frames - queued)):
@@ -237,8 +239,7 @@ class VideoSource(FrameSource):
     def close(self) -> None:
         with self._lock:
             if self._live_ahead() is not None:
-                self._stop_ahead(keep=False)
-                self._ahead.stop()
+                self._end_ahead()
             self._ahead = None
             if self._cap is not None:
                 self._cap.release()
@@ -289,14 +290,12 @@ class _DecodeAhead:
         self.pending -= 1
         return self._results.get()
 
-    def stop_soon(self) -> None:
-        """End the thread after the reads asked for, without waiting."""
+    def shutdown(self) -> None:
+        """Skip the reads not yet started, end the thread and wait for the read running."""
+        self.skipping = True
         self._requests.put(None)
-
-    def stop(self) -> None:
-        """End the thread (call with no read pending) and wait for it."""
-        self.stop_soon()
-        self._thread.join()
+        if self.alive() and threading.current_thread() is not self._thread:
+            self._thread.join()
 
 
 @contextmanager
