@@ -9,8 +9,8 @@ For each recording format the synthetic camera writes, the script times
   criterion switched off, so every one of the 150 frames is analysed;
 * track (default): the same recording as users run it: the tracker stops once the granule has
   rested for 20 frames and never reads the rest;
-* for MJPEG AVI also track (all frames) with the reader's decoding ahead switched off, to show
-  in the same run what the decode-ahead thread gains.
+* for MJPEG AVI also track (all frames) with the reader's decoding ahead switched off (and the
+  tracker's prefetch hint ignored), to show in the same run what the decode-ahead thread gains.
 
 Repetitions are interleaved (decode, track, decode, track, ...) and the median is kept, so the
 ratios compare like with like on a shared machine. Also reported: frames per second of the
@@ -112,13 +112,14 @@ def main() -> None:
 
                     def make(path=path):
                         return open_recording(path, fps=CAMERA.fps)
-                gap = _opencv.READ_AHEAD_MIN_GAP_S
-                if label == NO_AHEAD:
+                gap, prefetch = _opencv.READ_AHEAD_MIN_GAP_S, _opencv.VideoSource.prefetch
+                if label == NO_AHEAD:  # neither on the consumer's pace nor on the tracker's hint
                     _opencv.READ_AHEAD_MIN_GAP_S = float("inf")
+                    _opencv.VideoSource.prefetch = lambda source, start: None
                 try:
                     t_dec, t_trk, n_track, n_dec = _median_times(make, settings)
                 finally:
-                    _opencv.READ_AHEAD_MIN_GAP_S = gap
+                    _opencv.READ_AHEAD_MIN_GAP_S, _opencv.VideoSource.prefetch = gap, prefetch
                 n = len(drop.frames)
                 rows.append({
                     "reader": fmt, "run": label, "frames": n, "frames_tracked": n_track,
@@ -150,10 +151,10 @@ def main() -> None:
         "`track/decode` compares tracking with reading every frame of the same file; in the "
         "default run the tracker stops at rest and reads only `frames_decoded` frames "
         "(background samples included).",
-        "The AVI reader decodes up to 8 frames ahead on a second thread for a consumer that works "
-        "between frames (the tracker), not for one that only reads (the decode-only run): the "
-        f"AVI ratio gains from a free second core; the row '{NO_AHEAD}' is the same run with it "
-        "switched off.",
+        "The AVI reader decodes up to 8 MiB of frames (64 here) ahead on a second thread for a "
+        "consumer that works between frames (the tracker, which also asks for it before its "
+        "background model), not for one that only reads (the decode-only run): the AVI ratio "
+        f"gains from a free second core; the row '{NO_AHEAD}' is the same run with it switched off.",
         "The machine is shared (2 cores, several jobs): absolute times scatter, the ratios less.",
     ]
     (RESULTS / "tracking_speed.md").write_text("\n".join(text) + "\n")

@@ -129,7 +129,7 @@ class VideoSource(FrameSource):
 
     def _read_frame(self, index: int) -> np.ndarray:
         asked_s = time.perf_counter()
-        with self._lock, _opencv_errors_only():
+        with self._lock:
             if index in self._cache:
                 self._cache.move_to_end(index)
                 return self._cache[index].copy()
@@ -142,19 +142,7 @@ class VideoSource(FrameSource):
                 frame = self._cache[index]
             else:
                 self._stop_ahead()
-                if not self._next <= index <= self._next + SKIP_BY_DECODING:
-                    cap.set(cv2.CAP_PROP_POS_FRAMES, index)
-                    self._next = index
-                while self._next < index:
-                    if not cap.grab():
-                        raise self._error(f"cannot decode frame {self._next} (truncated file?)")
-                    self._next += 1
-                ok, frame = cap.read()
-                if not ok or frame is None:
-                    raise self._error(f"cannot decode frame {index} (truncated file?)")
-                self._next = index + 1
-                frame = _grey(frame)
-                self._remember(index, frame)
+                frame = self._decode(cap, index)
             working = asked_s - self._handed_out_s >= READ_AHEAD_MIN_GAP_S
             if index == self._last_read + 1 and working:
                 self._queue_ahead()
@@ -162,6 +150,27 @@ class VideoSource(FrameSource):
             frame = frame.copy()
             self._handed_out_s = time.perf_counter()
             return frame
+
+    def _decode(self, cap: cv2.VideoCapture, index: int) -> np.ndarray:
+        """Decode frame ``index`` here (the decode-ahead thread idle), seeking if it is not
+        a short way ahead, and cache it. OpenCV's warnings are silenced here only, not for
+        every frame handed out: each log-level call releases the GIL, a hand-over to the
+        decode-ahead thread."""
+        with _opencv_errors_only():
+            if not self._next <= index <= self._next + SKIP_BY_DECODING:
+                cap.set(cv2.CAP_PROP_POS_FRAMES, index)
+                self._next = index
+            while self._next < index:
+                if not cap.grab():
+                    raise self._error(f"cannot decode frame {self._next} (truncated file?)")
+                self._next += 1
+            ok, frame = cap.read()
+        if not ok or frame is None:
+            raise self._error(f"cannot decode frame {index} (truncated file?)")
+        self._next = index + 1
+        frame = _grey(frame)
+        self._remember(index, frame)
+        return frame
 
     def prefetch(self, start: int) -> None:
         """Start decoding frames ``start``, ``start + 1``, ... ahead on the worker thread when
