@@ -31,6 +31,19 @@
 
 /* A C-contiguous buffer of `count` items of format `fmt` ("f", "d", "?", "q"/"l" for intp). */
 static int get_buffer(PyObject *obj, Py_buffer *view, const char *fmt, Py_ssize_t itemsize,
+                      Py_ssize_t count, int writable, const char *name);
+
+/* get_buffer() into views[*got], counting it in *got (the views a function must release). */
+static int add_buffer(PyObject *obj, Py_buffer *views, int *got, const char *fmt, Py_ssize_t itemsize,
+                      Py_ssize_t count, int writable, const char *name)
+{
+    if (get_buffer(obj, &views[*got], fmt, itemsize, count, writable, name) < 0)
+        return -1;
+    (*got)++;
+    return 0;
+}
+
+static int get_buffer(PyObject *obj, Py_buffer *view, const char *fmt, Py_ssize_t itemsize,
                       Py_ssize_t count, int writable, const char *name)
 {
     int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
@@ -51,52 +64,35 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *fmt, Py_ssize_
 
 /* ---- order statistics ----------------------------------------------------------------- */
 
-/* The element of rank k (0-based) of v[0..n), partially reordering v (Hoare's selection). */
-static float select_rank_f(float *v, Py_ssize_t n, Py_ssize_t k)
-{
-    Py_ssize_t lo = 0, hi = n - 1;
-    while (lo < hi) {
-        float pivot = v[lo + (hi - lo) / 2];
-        Py_ssize_t i = lo, j = hi;
-        while (i <= j) {
-            while (v[i] < pivot) i++;
-            while (v[j] > pivot) j--;
-            if (i <= j) {
-                float t = v[i]; v[i] = v[j]; v[j] = t;
-                i++; j--;
-            }
-        }
-        if (k <= j) hi = j;
-        else if (k >= i) lo = i;
-        else return v[k];
+/* select_rank_TYPE(v, n, k): the element of rank k (0-based) of v[0..n), partially reordering
+   v (Hoare's selection). */
+#define SELECT_RANK(TYPE)                                                                       \
+    static TYPE select_rank_##TYPE(TYPE *v, Py_ssize_t n, Py_ssize_t k)                        \
+    {                                                                                           \
+        Py_ssize_t lo = 0, hi = n - 1;                                                          \
+        while (lo < hi) {                                                                       \
+            TYPE pivot = v[lo + (hi - lo) / 2];                                                 \
+            Py_ssize_t i = lo, j = hi;                                                          \
+            while (i <= j) {                                                                    \
+                while (v[i] < pivot) i++;                                                       \
+                while (v[j] > pivot) j--;                                                       \
+                if (i <= j) {                                                                   \
+                    TYPE t = v[i]; v[i] = v[j]; v[j] = t;                                       \
+                    i++; j--;                                                                   \
+                }                                                                               \
+            }                                                                                   \
+            if (k <= j) hi = j;                                                                 \
+            else if (k >= i) lo = i;                                                            \
+            else return v[k];                                                                   \
+        }                                                                                       \
+        return v[k];                                                                            \
     }
-    return v[k];
-}
-
-static double select_rank_d(double *v, Py_ssize_t n, Py_ssize_t k)
-{
-    Py_ssize_t lo = 0, hi = n - 1;
-    while (lo < hi) {
-        double pivot = v[lo + (hi - lo) / 2];
-        Py_ssize_t i = lo, j = hi;
-        while (i <= j) {
-            while (v[i] < pivot) i++;
-            while (v[j] > pivot) j--;
-            if (i <= j) {
-                double t = v[i]; v[i] = v[j]; v[j] = t;
-                i++; j--;
-            }
-        }
-        if (k <= j) hi = j;
-        else if (k >= i) lo = i;
-        else return v[k];
-    }
-    return v[k];
-}
+SELECT_RANK(float)
+SELECT_RANK(double)
 
 /* fast_median(): the upper median, sorted[n // 2]. */
-static double upper_median_f(float *v, Py_ssize_t n) { return (double)select_rank_f(v, n, n / 2); }
-static double upper_median_d(double *v, Py_ssize_t n) { return select_rank_d(v, n, n / 2); }
+static double upper_median_f(float *v, Py_ssize_t n) { return (double)select_rank_float(v, n, n / 2); }
+static double upper_median_d(double *v, Py_ssize_t n) { return select_rank_double(v, n, n / 2); }
 
 /* ---- sample_rays ---------------------------------------------------------------------- */
 
@@ -133,10 +129,12 @@ static PyObject *sample_rays(PyObject *self, PyObject *args)
     int got = 0;
     PyObject *result = NULL;
     Py_ssize_t n_px = frame_rows * frame_cols;
-    if (PyObject_GetBuffer(o_frame, &b[0], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) goto done;
-    got++;
+    if (PyObject_GetBuffer(o_frame, &b[0], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+        goto done;
+    got = 1;
     const char *f = b[0].format ? b[0].format : "B";
-    if (*f == '<' || *f == '=' || *f == '@') f++;
+    if (*f == '<' || *f == '=' || *f == '@')
+        f++;
     int kind = (*f == 'B' && b[0].itemsize == 1) ? 1 : (*f == 'H' && b[0].itemsize == 2) ? 2
              : (*f == 'f' && b[0].itemsize == 4) ? 4 : 0;
     if (!kind || f[1] != '\0' || b[0].len != n_px * b[0].itemsize) {
@@ -145,14 +143,13 @@ static PyObject *sample_rays(PyObject *self, PyObject *args)
     }
     int has_inv = o_inv != Py_None;
     if (has_inv) {
-        if (get_buffer(o_inv, &b[got], "f", 4, n_px, 0, "inv_background") < 0) goto done;
-        got++;
+        if (add_buffer(o_inv, b, &got, "f", 4, n_px, 0, "inv_background") < 0) goto done;
     }
     int k = got;
-    if (get_buffer(o_drow, &b[got], "d", 8, n_rays, 0, "d_row") < 0) goto done; got++;
-    if (get_buffer(o_dcol, &b[got], "d", 8, n_rays, 0, "d_col") < 0) goto done; got++;
-    if (get_buffer(o_radii, &b[got], "d", 8, n_s, 0, "radii") < 0) goto done; got++;
-    if (get_buffer(o_out, &b[got], "f", 4, n_rays * n_s, 1, "out") < 0) goto done; got++;
+    if (add_buffer(o_drow, b, &got, "d", 8, n_rays, 0, "d_row") < 0) goto done;
+    if (add_buffer(o_dcol, b, &got, "d", 8, n_rays, 0, "d_col") < 0) goto done;
+    if (add_buffer(o_radii, b, &got, "d", 8, n_s, 0, "radii") < 0) goto done;
+    if (add_buffer(o_out, b, &got, "f", 4, n_rays * n_s, 1, "out") < 0) goto done;
     const void *frame = b[0].buf;
     const float *inv = has_inv ? b[1].buf : NULL;
     const double *d_row = b[k].buf, *d_col = b[k + 1].buf, *radii = b[k + 2].buf;
@@ -246,15 +243,15 @@ static PyObject *edge_scan(PyObject *self, PyObject *args)
     Py_ssize_t *idx = NULL, *ks = NULL;
     double *r_edge = NULL;
     float *scratch = NULL;
-    if (get_buffer(o_prof, &b[0], "f", 4, n_rays * n_s, 0, "prof") < 0) goto done; got++;
-    if (get_buffer(o_inside, &b[1], "?", 1, n_rays, 0, "inside") < 0) goto done; got++;
-    if (get_buffer(o_drow, &b[2], "d", 8, n_rays, 0, "d_row") < 0) goto done; got++;
-    if (get_buffer(o_dcol, &b[3], "d", 8, n_rays, 0, "d_col") < 0) goto done; got++;
-    if (get_buffer(o_ids, &b[4], "qln", sizeof(Py_ssize_t), n_rays, 0, "ray_ids") < 0) goto done; got++;
-    if (get_buffer(o_off, &b[5], "d", 8, n_s, 0, "offsets") < 0) goto done; got++;
-    if (get_buffer(o_rows, &b[6], "d", 8, n_rays, 1, "rows_out") < 0) goto done; got++;
-    if (get_buffer(o_cols, &b[7], "d", 8, n_rays, 1, "cols_out") < 0) goto done; got++;
-    if (get_buffer(o_out_ids, &b[8], "qln", sizeof(Py_ssize_t), n_rays, 1, "ids_out") < 0) goto done; got++;
+    if (add_buffer(o_prof, b, &got, "f", 4, n_rays * n_s, 0, "prof") < 0) goto done;
+    if (add_buffer(o_inside, b, &got, "?", 1, n_rays, 0, "inside") < 0) goto done;
+    if (add_buffer(o_drow, b, &got, "d", 8, n_rays, 0, "d_row") < 0) goto done;
+    if (add_buffer(o_dcol, b, &got, "d", 8, n_rays, 0, "d_col") < 0) goto done;
+    if (add_buffer(o_ids, b, &got, "qln", sizeof(Py_ssize_t), n_rays, 0, "ray_ids") < 0) goto done;
+    if (add_buffer(o_off, b, &got, "d", 8, n_s, 0, "offsets") < 0) goto done;
+    if (add_buffer(o_rows, b, &got, "d", 8, n_rays, 1, "rows_out") < 0) goto done;
+    if (add_buffer(o_cols, b, &got, "d", 8, n_rays, 1, "cols_out") < 0) goto done;
+    if (add_buffer(o_out_ids, b, &got, "qln", sizeof(Py_ssize_t), n_rays, 1, "ids_out") < 0) goto done;
 
     const float *prof = b[0].buf;
     const unsigned char *inside = b[1].buf;
@@ -404,13 +401,12 @@ static PyObject *refine(PyObject *self, PyObject *args)
     int got = 0, has_shape = o_shape != Py_None;
     PyObject *result = NULL;
     double *work = NULL;
-    if (get_buffer(o_rows, &b[got], "d", 8, n, 0, "rows") < 0) goto done; got++;
-    if (get_buffer(o_cols, &b[got], "d", 8, n, 0, "cols") < 0) goto done; got++;
-    if (get_buffer(o_w, &b[got], "d", 8, n, 1, "weights_out") < 0) goto done; got++;
-    if (get_buffer(o_cov, &b[got], "d", 8, 9, 1, "cov_out") < 0) goto done; got++;
+    if (add_buffer(o_rows, b, &got, "d", 8, n, 0, "rows") < 0) goto done;
+    if (add_buffer(o_cols, b, &got, "d", 8, n, 0, "cols") < 0) goto done;
+    if (add_buffer(o_w, b, &got, "d", 8, n, 1, "weights_out") < 0) goto done;
+    if (add_buffer(o_cov, b, &got, "d", 8, 9, 1, "cov_out") < 0) goto done;
     if (has_shape) {
-        if (get_buffer(o_shape, &b[got], "d", 8, n, 0, "shape_px") < 0) goto done;
-        got++;
+        if (add_buffer(o_shape, b, &got, "d", 8, n, 0, "shape_px") < 0) goto done;
     }
     const double *rows = b[0].buf, *cols = b[1].buf, *shape = has_shape ? b[4].buf : NULL;
     double *w = b[2].buf, *cov = b[3].buf;
@@ -502,8 +498,11 @@ static PyMethodDef methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "tracking._edgefit",
-    "Compiled twins of the granule fit's inner loops (see tracking/granule.py).", -1, methods,
+    PyModuleDef_HEAD_INIT,
+    .m_name = "tracking._edgefit",
+    .m_doc = "Compiled twins of the granule fit's inner loops (see tracking/granule.py).",
+    .m_size = -1,
+    .m_methods = methods,
 };
 
 PyMODINIT_FUNC PyInit__edgefit(void) { return PyModule_Create(&module); }
