@@ -527,7 +527,7 @@ def _bounced(history: list[tuple[int, float, float, float]], gap_px: float, radi
     between two frames, which a fast granule on a thin film does."""
     if len(history) < 3:
         return False
-    (f0, r0, _, _), (f1, r1, _, _), (f2, r2, _, _) = history[-3:]
+    (_, r0, _, _), (_, r1, _, _), (_, r2, _, _) = history[-3:]
     return r1 > r0 and r2 < r1 and gap_px > -radius_px and abs(gap_px) < radius_px
 
 
@@ -548,7 +548,7 @@ def _update_phase(loop: _Loop, i: int, fit: CircleFit, in_film: bool, touching: 
     elif loop.touched_wall and loop.left_wall_frame is None:
         loop.left_wall_frame = i
     if len(loop.history) >= 2 and loop.impacted:
-        (f0, r0, c0, _), (f1, r1, c1, _) = loop.history[-2], loop.history[-1]
+        (f0, r0, _, _), (f1, r1, _, _) = loop.history[-2], loop.history[-1]
         # At rest on the wall means no motion along the wall normal (the rows).
         speed = abs(r1 - r0) / max(f1 - f0, 1)
         loop.rest_run = loop.rest_run + 1 if speed < s.rest_speed_px else 0
