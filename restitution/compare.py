@@ -24,7 +24,7 @@ import pandas as pd
 
 from restitution.batch import condition_columns as batch_condition_columns
 from restitution.errors import CompareError
-from restitution.outputs import read_csv_table, write_json, write_table
+from restitution.outputs import parse_flag, read_csv_table, write_json, write_table
 from restitution.stats import condition_groups, no_good_drops
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
@@ -178,7 +178,7 @@ def measured_per_condition(drops: pd.DataFrame, columns: Sequence[str]) -> pd.Da
     good = drops[drops["status"].astype(str) == "ok"].copy()
     if good.empty:
         raise CompareError("drops.csv has no drop with status 'ok'; nothing to compare")
-    good["stuck"] = good["stuck"].map(_as_bool)
+    good["stuck"] = good["stuck"].map(parse_flag)
     if "rupture_height_mm" not in good:
         good["rupture_height_mm"] = np.nan
     # a bridge height exists only for drops that rebounded off a film (dry drops report 0)
@@ -192,12 +192,6 @@ def measured_per_condition(drops: pd.DataFrame, columns: Sequence[str]) -> pd.Da
         rupture_height_mm_sem=("rebound_height_mm", "sem"),
         stuck_fraction=("stuck", "mean"),
     ).reset_index()
-
-
-def _as_bool(value: object) -> bool:
-    if isinstance(value, str):
-        return value.strip().lower() in {"true", "1", "yes"}
-    return bool(value) and not (isinstance(value, float) and math.isnan(value))
 
 
 def params_for_condition(condition: Mapping[str, object], base: ImpactParams, *,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable, Mapping
@@ -108,6 +109,30 @@ def read_csv_table(path: Path, error: type[Exception]) -> pd.DataFrame:
         return pd.read_csv(path)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise error(f"{path}: not a readable CSV table ({exc})") from exc
+
+
+#: How a true cell of a results table reads back: pandas writes True / 1.0, a user may type
+#: yes / 1 (compared lower-case, stripped).
+_TRUE_CELLS = frozenset({"true", "1", "1.0", "yes"})
+
+
+def parse_flag(value: Any) -> bool:
+    """A boolean cell of a results table (e.g. ``stuck`` in drops.csv) as read back by pandas.
+
+    Parameters
+    ----------
+    value : object
+        A bool, a number, or a string such as "True", "1.0" or "yes"; NaN and empty are False.
+
+    Returns
+    -------
+    bool
+    """
+    if isinstance(value, str):
+        return value.strip().lower() in _TRUE_CELLS
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return False
+    return bool(value)
 
 
 def _jsonable(value: Any) -> Any:

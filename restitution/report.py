@@ -37,7 +37,7 @@ import numpy as np
 import pandas as pd
 
 from restitution.errors import ReportError
-from restitution.outputs import distribution_version, read_csv_table, write_text
+from restitution.outputs import distribution_version, parse_flag, read_csv_table, write_text
 from restitution.report_template import FIGURE, PAGE, SECTION
 
 #: width in px of the per-drop thumbnails embedded in the report
@@ -347,8 +347,7 @@ def _drop_line(row: dict | None) -> str:
         return ""
     if str(row.get("status")) != "ok":
         return f" &mdash; {html.escape(str(row.get('status')))}: {html.escape(str(row.get('error', '')))}"
-    stuck = str(row.get("stuck")).lower() in {"true", "1", "1.0"}
-    if stuck:
+    if parse_flag(row.get("stuck")):
         return " &mdash; stuck (e_n = 0)"
     return f" &mdash; e_n = {float(row['e_n']):.4f} ± {float(row.get('e_n_err', math.nan)):.4f}"
 

@@ -14,6 +14,7 @@ from restitution.outputs import (
     atomic_write,
     input_key,
     load_cached_row,
+    parse_flag,
     store_cached_row,
     write_text,
 )
@@ -86,3 +87,15 @@ def test_atomic_write_gives_ordinary_file_permissions(tmp_path: Path) -> None:
     finally:
         os.umask(mask)
     assert target.stat().st_mode & 0o777 == 0o644
+
+
+@pytest.mark.parametrize(("cell", "expected"), [
+    (True, True), (False, False), (1, True), (0, False), (1.0, True), (0.0, False),
+    (float("nan"), False), (None, False), ("True", True), ("true", True), (" TRUE ", True),
+    ("1", True), ("1.0", True), ("yes", True), ("False", False), ("0", False), ("0.0", False),
+    ("", False), ("no", False), ("nan", False),
+])
+def test_boolean_cells_read_back_the_same_everywhere(cell, expected):
+    # drops.csv's `stuck` as pandas writes it (True / 1.0), as a user may have typed it (yes),
+    # or empty: stats, compare and the report all read it through parse_flag.
+    assert parse_flag(cell) is expected

@@ -81,6 +81,10 @@ def test_edge_points_agree(d_row, d_col, radius, guess_err, blur, core, excluded
     n_out=st.integers(0, 6), with_shape=st.booleans(), seed=st.integers(0, 2**16),
 )
 def test_circle_fits_agree(n, span, noise, n_out, with_shape, seed):
+    # Outliers are a minority, as the biweight assumes (at half the points on a 0.6 rad arc the
+    # fit is ill-conditioned and a meaningless circle of twice the radius comes out of both,
+    # agreeing to 2e-11 relative: rounding, amplified).
+    n_out = min(n_out, n // 4)
     rng = np.random.default_rng(seed)
     a = np.linspace(-span / 2, span / 2, n) + np.pi
     rows = 40.3 + 35.0 * np.cos(a) + rng.normal(0, noise, n)
