@@ -65,8 +65,14 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
       wetimpact compare results/ --fit cutoff_gap      # writes results/fitted_params.json
       wetimpact compare other_results/ --params results/fitted_params.json
     """
-    from restitution.compare import CompareSettings, ci_summary, compare_conditions, \
-        measured_conditions, read_run_tables, write_compare
+    from restitution.compare import (
+        CompareSettings,
+        ci_summary,
+        compare_conditions,
+        measured_conditions,
+        read_run_tables,
+        write_compare,
+    )
     from restitution.errors import CompareError
     from restitution.model_fit import load_params_file, validate_fit_names
     from simulate.params import ImpactParams

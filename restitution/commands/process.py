@@ -6,25 +6,21 @@ from pathlib import Path
 
 import click
 
-
-def _positive(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
-    if value is not None and not value > 0:
-        raise click.BadParameter(f"must be positive, got {value}")
-    return value
+from restitution.commands._options import POSITIVE
 
 
 @click.command(short_help="Track and fit every recording: e_n per drop -> drops.csv.")
 @click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder DIR (drops.csv, drops.parquet, tracks/, figures/, run.json).")
-@click.option("--fps", type=float, default=None, callback=_positive,
+@click.option("--fps", type=POSITIVE, default=None,
               help="Camera frame rate in Hz for every recording; overrides headers and sidecars "
                    "[default: the sidecar, experiment.json or the camera header; an AVI/MP4's "
                    "playback rate is never used].")
-@click.option("--mm-per-px", type=float, default=None, callback=_positive,
+@click.option("--mm-per-px", type=POSITIVE, default=None,
               help="Image scale in mm per pixel [default: the sidecar / experiment.json, else "
                    "calibrated from the granule diameter].")
-@click.option("--diameter-mm", type=float, default=None, callback=_positive,
+@click.option("--diameter-mm", type=POSITIVE, default=None,
               help="Granule diameter in mm, for the scale calibration; overrides sidecars "
                    "[default: granule_diameter_mm of the sidecar / experiment.json].")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,

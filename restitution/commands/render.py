@@ -2,22 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import click
 
-
-def _non_negative(ctx: click.Context, param: click.Parameter, value: float) -> float:
-    if not (math.isfinite(value) and value >= 0):
-        raise click.BadParameter(f"must be >= 0, got {value}")
-    return value
-
-
-def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float:
-    if not (math.isfinite(value) and value > 0):
-        raise click.BadParameter(f"must be > 0, got {value}")
-    return value
+from restitution.commands._options import NON_NEGATIVE, POSITIVE
 
 
 @click.command(short_help="Synthetic recordings of one condition, with ground truth.")
@@ -25,33 +14,32 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float
               help="Output folder DIR for drop_000.avi ..., sidecars, truth and experiment.json.")
 @click.option("-n", "--drops", type=click.IntRange(min=1), default=50, show_default=True,
               help="Number of drops of this condition.")
-@click.option("--layer-um", type=float, default=200.0, show_default=True, callback=_non_negative,
+@click.option("--layer-um", type=NON_NEGATIVE, default=200.0, show_default=True,
               help="Film thickness in um; 0 renders a dry wall.")
-@click.option("--viscosity-mpas", type=float, default=4.5, show_default=True, callback=_positive,
+@click.option("--viscosity-mpas", type=POSITIVE, default=4.5, show_default=True,
               help="Liquid viscosity in mPa s.")
-@click.option("--surface-tension-mn-m", type=float, default=43.6, show_default=True,
-              callback=_positive, help="Liquid surface tension in mN/m.")
-@click.option("--velocity", type=float, default=2.36, show_default=True, callback=_positive,
+@click.option("--surface-tension-mn-m", type=POSITIVE, default=43.6, show_default=True,
+              help="Liquid surface tension in mN/m.")
+@click.option("--velocity", type=POSITIVE, default=2.36, show_default=True,
               help="Impact velocity at the film surface in m/s.")
-@click.option("--rupture-height-mm", type=float, default=2.0, show_default=True,
-              callback=_positive,
+@click.option("--rupture-height-mm", type=POSITIVE, default=2.0, show_default=True,
               help="Height of the granule above the film at bridge rupture, mm.")
-@click.option("--alpha-d", type=float, default=0.23, show_default=True, callback=_non_negative,
+@click.option("--alpha-d", type=NON_NEGATIVE, default=0.23, show_default=True,
               help="Tsuji damping coefficient alpha_d of the wall contact.")
 @click.option("--format", "fmt", type=click.Choice(["avi", "tiff", "mraw"]), default="avi",
               show_default=True, help="Recording format: MJPEG AVI (8-bit, container says 30 "
                                       "fps), multi-page TIFF or Photron MRAW + .cihx.")
 @click.option("--bit-depth", type=click.Choice(["8", "12"]), default="8", show_default=True,
               help="Sensor bit depth (12 needs --format tiff or mraw).")
-@click.option("--fps", type=float, default=4000.0, show_default=True, callback=_positive,
+@click.option("--fps", type=POSITIVE, default=4000.0, show_default=True,
               help="Recording frame rate in Hz (written to the sidecars, never to the AVI).")
-@click.option("--mm-per-px", type=float, default=0.025, show_default=True, callback=_positive,
+@click.option("--mm-per-px", type=POSITIVE, default=0.025, show_default=True,
               help="Image scale in mm per pixel.")
 @click.option("--rows", type=click.IntRange(min=64), default=512, show_default=True,
               help="Frame height in px (the wall is at the bottom).")
 @click.option("--cols", type=click.IntRange(min=64), default=256, show_default=True,
               help="Frame width in px.")
-@click.option("--exposure-us", type=float, default=50.0, show_default=True, callback=_positive,
+@click.option("--exposure-us", type=POSITIVE, default=50.0, show_default=True,
               help="Shutter time in us (sets the motion blur).")
 @click.option("--approach-frames", type=click.IntRange(min=2), default=15, show_default=True,
               help="Frames of free fall before the film surface (lower it for fast impacts).")
@@ -62,14 +50,14 @@ def _positive(ctx: click.Context, param: click.Parameter, value: float) -> float
               help="Drop-to-drop scatter of velocity, position, film thickness, alpha_d and "
                    "rupture height (sizes: --velocity-sd, --layer-sd-um, --alpha-d-rel-sd, "
                    "--rupture-rel-sd).")
-@click.option("--velocity-sd", type=float, default=0.03, show_default=True,
-              callback=_non_negative, help="Standard deviation of the impact velocity, m/s.")
-@click.option("--layer-sd-um", type=float, default=5.0, show_default=True,
-              callback=_non_negative, help="Standard deviation of the true film thickness, um.")
-@click.option("--alpha-d-rel-sd", type=float, default=0.08, show_default=True,
-              callback=_non_negative, help="Relative standard deviation of alpha_d.")
-@click.option("--rupture-rel-sd", type=float, default=0.1, show_default=True,
-              callback=_non_negative, help="Relative standard deviation of the rupture height.")
+@click.option("--velocity-sd", type=NON_NEGATIVE, default=0.03, show_default=True,
+              help="Standard deviation of the impact velocity, m/s.")
+@click.option("--layer-sd-um", type=NON_NEGATIVE, default=5.0, show_default=True,
+              help="Standard deviation of the true film thickness, um.")
+@click.option("--alpha-d-rel-sd", type=NON_NEGATIVE, default=0.08, show_default=True,
+              help="Relative standard deviation of alpha_d.")
+@click.option("--rupture-rel-sd", type=NON_NEGATIVE, default=0.1, show_default=True,
+              help="Relative standard deviation of the rupture height.")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of the batch; the same seed renders the same recordings.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from restitution.commands._options import POSITIVE
 from restitution.commands.compare import DEFAULT_DROP_FIGURES, compare
 from restitution.commands.process import process
 from restitution.commands.report import report
@@ -17,12 +18,12 @@ from restitution.commands.stats import stats
 @click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Results folder DIR (drops.csv, stats.csv, compare.csv, report.html, ...).")
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--fps", type=POSITIVE, default=None,
               help="Camera frame rate in Hz for every recording; overrides headers and sidecars "
                    "[default: sidecar / experiment.json / header].")
-@click.option("--mm-per-px", type=click.FloatRange(min=0, min_open=True), default=None, help="Image scale in mm per pixel [default: sidecar, else "
+@click.option("--mm-per-px", type=POSITIVE, default=None, help="Image scale in mm per pixel [default: sidecar, else "
               "calibrated from the granule diameter].")
-@click.option("--diameter-mm", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--diameter-mm", type=POSITIVE, default=None,
               help="Granule diameter in mm, for the scale calibration; overrides sidecars "
                    "[default: granule_diameter_mm of the sidecar / experiment.json].")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,

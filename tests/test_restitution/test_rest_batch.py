@@ -90,7 +90,7 @@ def test_process_and_stats_errors_are_messages(tmp_path: Path) -> None:
     missing = runner.invoke(main, ["process", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o")])
     assert missing.exit_code == 1 and "no such file or folder" in missing.output
     bad_fps = runner.invoke(main, ["process", str(tmp_path), "--out", str(tmp_path / "o"), "--fps", "-3"])
-    assert bad_fps.exit_code == 2 and "must be positive" in bad_fps.output
+    assert bad_fps.exit_code == 2 and "--fps': -3.0 is not in the range x>0" in bad_fps.output
     no_drops = runner.invoke(main, ["stats", str(tmp_path)])
     assert no_drops.exit_code == 1 and "drops.csv not found" in no_drops.output
     for result in (missing, bad_fps, no_drops):
