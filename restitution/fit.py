@@ -239,9 +239,12 @@ class ImpactFit:
     e_n_err_fit, e_n_err_window : float
         The statistical and the window-sensitivity parts of ``e_n_err``.
     v_m_s, v_err_m_s : float
-        Impact speed at surface contact (dry: wall contact), m/s, positive.
+        Impact speed at surface contact (dry: wall contact), m/s, positive. Its error includes
+        the image scale's (when calibrated from the granule diameter); ``e_n_err`` does not
+        need it: the scale cancels in the ratio.
     v_r_m_s, v_r_err_m_s : float
-        Rebound speed at rupture (dry: loss of contact), m/s, positive; 0 when stuck.
+        Rebound speed at rupture (dry: loss of contact), m/s, positive; 0 when stuck. Its
+        error includes the scale's, as ``v_err_m_s``.
     t_contact_s : float
         Instant of surface contact (dry: wall contact), s from frame 0.
     t_rupture_s : float
@@ -560,7 +563,7 @@ def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> Impact
         :attr:`FitSettings.margin_factor`.
     """
     try:
-        nominal = _fit_once(kin, settings)
+        nominal = _with_scale_error(_fit_once(kin, settings), kin)
     except FitError as exc:
         return ImpactFit.failed(str(exc))
     if nominal.stuck:
@@ -573,3 +576,12 @@ def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> Impact
             continue
     spread = window_spread(nominal.e_n, values)
     return replace(nominal, e_n_err_window=spread, e_n_err=float(np.hypot(nominal.e_n_err_fit, spread)))
+
+
+def _with_scale_error(fit: ImpactFit, kin: Kinematics) -> ImpactFit:
+    """The speeds' errors with the image scale's relative error added in quadrature (a scale
+    calibrated from the granule diameter; a given scale counts as exact). ``e_n`` and its error
+    are untouched: both speeds scale alike, so the scale cancels in the ratio."""
+    rel = kin.scale.m_per_px_err / kin.scale.m_per_px
+    return replace(fit, v_err_m_s=float(np.hypot(fit.v_err_m_s, fit.v_m_s * rel)),
+                   v_r_err_m_s=float(np.hypot(fit.v_r_err_m_s, fit.v_r_m_s * rel)))

@@ -134,3 +134,18 @@ def test_a_rupture_reported_for_a_resting_granule_means_stuck(rest_x_m: float) -
     f = fit_impact(to_physical(track, false_rupture, mm_per_px=0.025))
     assert f.success, f.message
     assert f.stuck and f.e_n == 0.0
+
+
+def test_a_calibrated_scale_adds_its_error_to_the_speeds_not_to_e_n() -> None:
+    # The same drop with the scale given (exact) and calibrated from the diameter (the radius
+    # known to 0.02 px of 35 px: 0.057 % of scale): the speeds' errors grow by that share of
+    # the speeds in quadrature; e_n and its error do not change (the scale cancels in v_R / v).
+    track, meta, _ = make_drop(seed=3, **CONDITIONS["thin"])
+    given = fit_impact(to_physical(track, meta, mm_per_px=0.025))
+    calibrated = fit_impact(to_physical(track, meta, granule_diameter_mm=2 * meta.radius_free_px * 0.025))
+    rel = meta.radius_free_err_px / meta.radius_free_px
+    assert calibrated.e_n == pytest.approx(given.e_n, rel=1e-12)
+    assert calibrated.e_n_err == pytest.approx(given.e_n_err, rel=1e-9)
+    assert calibrated.v_err_m_s == pytest.approx(np.hypot(given.v_err_m_s, given.v_m_s * rel), rel=1e-6)
+    assert calibrated.v_r_err_m_s == pytest.approx(np.hypot(given.v_r_err_m_s, given.v_r_m_s * rel), rel=1e-6)
+    assert calibrated.v_err_m_s > given.v_err_m_s
