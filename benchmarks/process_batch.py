@@ -5,7 +5,9 @@ Renders (once, cached in the temp folder wetimpact_bench/) a 50-drop batch of th
 
 * the decode-only floor: every frame of every recording decoded and discarded, with the
   same two worker processes (and, for reference, serially);
-* `process --jobs 2` (track + fit + per-drop tables, figures off and on).
+* `process --jobs 2` (track + fit + per-drop tables, figures off and on), and figures off with
+  the workers' decode-ahead threads forced on (the executor switches them off where the
+  workers already use every core).
 
 The ratio pipeline / floor says how much the analysis costs on top of reading the frames.
 Accuracy of the same run (|e_n - e_true|, |v - v_true|) is reported beside the times.
@@ -85,6 +87,25 @@ def _process(paths: list[Path], jobs: int, figures: bool) -> pd.DataFrame:
         return result.drops
 
 
+def _interleaved_best(paths: list[Path], jobs: int, repeat: int) -> tuple[float, float]:
+    """Best wall times of process --no-figures as the executor sets it up and with the workers'
+    decode-ahead thread forced on, the two runs alternating."""
+    from restitution import executor
+
+    rule = executor.workers_decode_ahead
+    times: dict[bool, float] = {False: float("inf"), True: float("inf")}
+    try:
+        for _ in range(repeat):
+            for forced in (False, True):
+                executor.workers_decode_ahead = (lambda w, c: True) if forced else rule
+                start = time.perf_counter()
+                _process(paths, jobs, False)
+                times[forced] = min(times[forced], time.perf_counter() - start)
+    finally:
+        executor.workers_decode_ahead = rule
+    return times[False], times[True]
+
+
 def _truth(path: Path) -> dict:
     return json.loads(path.with_name(path.name.split(".")[0] + ".truth.json").read_text())
 
@@ -102,8 +123,9 @@ def main() -> None:
     floor = _timed(_decode_all, paths, args.jobs, repeat=3)
     rows.append((f"decode only, {args.jobs} processes (floor)", floor))
     drops = _process(paths, args.jobs, figures=False)
-    t_process = _timed(_process, paths, args.jobs, False, repeat=3)
+    t_process, t_ahead = _interleaved_best(paths, args.jobs, repeat=3)
     rows.append((f"process --jobs {args.jobs} --no-figures", t_process))
+    rows.append((f"the same, workers decoding ahead (the default only with a core to spare)", t_ahead))
     t_figures = _timed(_process, paths, args.jobs, True, repeat=2)
     rows.append((f"process --jobs {args.jobs} (with figures)", t_figures))
     table = pd.DataFrame(rows, columns=["run", "wall_s"])
@@ -145,7 +167,7 @@ def _plot(table: pd.DataFrame, path: Path) -> None:
     fig = Figure(figsize=(6.5, 3.0))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    ax.barh(table["run"], table["wall_s"], color=["0.6", "0.4", "tab:blue", "tab:orange"])
+    ax.barh(table["run"], table["wall_s"], color=["0.6", "0.4", "tab:blue", "tab:cyan", "tab:orange"])
     for y, (wall, ratio) in enumerate(zip(table["wall_s"], table["ratio_to_floor"])):
         ax.text(wall, y, f" {ratio:.1f}x", va="center", fontsize=8)
     ax.set_xlabel("wall time (s)")

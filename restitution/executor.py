@@ -68,9 +68,32 @@ def open_executor(*, jobs: int = 1, scheduler: str | None = None) -> Iterator[Ex
     if jobs == 1:
         pool = ThreadPoolExecutor(max_workers=1)
     else:
-        pool = ProcessPoolExecutor(max_workers=min(jobs, os.cpu_count() or jobs))
+        from tracking.io import set_decode_ahead
+
+        cores = os.cpu_count() or jobs
+        workers = min(jobs, cores)
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=set_decode_ahead,
+                                   initargs=(workers_decode_ahead(workers, cores),))
     with pool:
         yield pool
+
+
+def workers_decode_ahead(workers: int, cores: int) -> bool:
+    """Whether the worker processes decode their videos ahead on a second thread each: only
+    where that thread finds a free core. Where the workers already keep every core busy it
+    only costs hand-overs (benchmarks/results/process_batch.md: the 50-drop batch with
+    ``--jobs 2`` on 2 cores, with and without).
+
+    Parameters
+    ----------
+    workers, cores : int
+        Worker processes, and the machine's cores.
+
+    Returns
+    -------
+    bool
+    """
+    return 2 * workers <= cores
 
 
 def _check_address(scheduler: str) -> None:

@@ -52,8 +52,8 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *fmt, Py_ssize_
     const char *f = view->format ? view->format : "B";
     if (*f == '<' || *f == '=' || *f == '@')
         f++;
-    int ok = view->itemsize == itemsize && strchr(fmt, *f) != NULL && f[1] == '\0';
-    if (!ok || (count >= 0 && view->len != count * itemsize)) {
+    int ok = *f != '\0' && view->itemsize == itemsize && strchr(fmt, *f) != NULL && f[1] == '\0';
+    if (!ok || count < 0 || count > PY_SSIZE_T_MAX / itemsize || view->len != count * itemsize) {
         PyErr_Format(PyExc_ValueError, "%s: expected %zd contiguous items of format %s, got %zd bytes of '%s'",
                      name, count, fmt, view->len, view->format ? view->format : "B");
         PyBuffer_Release(view);
@@ -65,7 +65,8 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *fmt, Py_ssize_
 /* ---- order statistics ----------------------------------------------------------------- */
 
 /* select_rank_TYPE(v, n, k): the element of rank k (0-based) of v[0..n), partially reordering
-   v (Hoare's selection). */
+   v (Hoare's selection), in numpy.sort's order: NaN after every number. */
+#define BEFORE(a, b) ((a) < (b) || ((b) != (b) && (a) == (a)))
 #define SELECT_RANK(TYPE)                                                                       \
     static TYPE select_rank_##TYPE(TYPE *v, Py_ssize_t n, Py_ssize_t k)                        \
     {                                                                                           \
@@ -74,8 +75,8 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *fmt, Py_ssize_
             TYPE pivot = v[lo + (hi - lo) / 2];                                                 \
             Py_ssize_t i = lo, j = hi;                                                          \
             while (i <= j) {                                                                    \
-                while (v[i] < pivot) i++;                                                       \
-                while (v[j] > pivot) j--;                                                       \
+                while (BEFORE(v[i], pivot)) i++;                                                \
+                while (BEFORE(pivot, v[j])) j--;                                                \
                 if (i <= j) {                                                                   \
                     TYPE t = v[i]; v[i] = v[j]; v[j] = t;                                       \
                     i++; j--;                                                                   \
@@ -121,7 +122,9 @@ static PyObject *sample_rays(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OnnOfnnnnddOOOnnO", &o_frame, &frame_rows, &frame_cols, &o_inv, &gain, &r0, &c0,
                           &h, &w, &cy, &cx, &o_drow, &o_dcol, &o_radii, &n_rays, &n_s, &o_out))
         return NULL;
-    if (h < 2 || w < 2 || r0 < 0 || c0 < 0 || r0 + h > frame_rows || c0 + w > frame_cols || n_rays < 1 || n_s < 1) {
+    if (h < 2 || w < 2 || r0 < 0 || c0 < 0 || frame_rows < h || frame_cols < w || r0 > frame_rows - h
+        || c0 > frame_cols - w || frame_cols > PY_SSIZE_T_MAX / 4 / frame_rows || n_rays < 1 || n_s < 1
+        || n_rays > PY_SSIZE_T_MAX / 4 / n_s) {
         PyErr_SetString(PyExc_ValueError, "sample_rays: the region must be at least 2 x 2 px and inside the frame");
         return NULL;
     }
@@ -159,8 +162,10 @@ static PyObject *sample_rays(PyObject *self, PyObject *args)
         for (Py_ssize_t s = 0; s < n_s; s++) {
             /* _sample_rays_numpy(): region coordinates, clamped (border replicated), bilinear. */
             double y = cy + d_row[r] * radii[s], x = cx + d_col[r] * radii[s];
-            y = y < 0.0 ? 0.0 : (y > (double)(h - 1) ? (double)(h - 1) : y);
-            x = x < 0.0 ? 0.0 : (x > (double)(w - 1) ? (double)(w - 1) : x);
+            /* NaN-safe: a NaN coordinate reads the region's first pixel (NumPy's twin is never
+               given one: edge_points refuses a non-finite centre or radius). */
+            y = !(y > 0.0) ? 0.0 : (y > (double)(h - 1) ? (double)(h - 1) : y);
+            x = !(x > 0.0) ? 0.0 : (x > (double)(w - 1) ? (double)(w - 1) : x);
             Py_ssize_t y0 = (Py_ssize_t)y, x0 = (Py_ssize_t)x;
             y0 = y0 > h - 2 ? h - 2 : y0;
             x0 = x0 > w - 2 ? w - 2 : x0;
@@ -215,7 +220,7 @@ static Py_ssize_t crossings(const float *prof, Py_ssize_t n_rays, Py_ssize_t n_s
         while (!(p[k] < lv))
             k--;
         float d = p[k + 1] - p[k];
-        float frac = (lv - p[k]) / (d > tiny ? d : tiny);
+        float frac = (lv - p[k]) / ((d > tiny || d != d) ? d : tiny); /* np.maximum keeps NaN */
         idx[m] = r;
         k_out[m] = k;
         r_edge[m] = (radius + offsets[k]) + (double)frac * step;
@@ -233,7 +238,7 @@ static PyObject *edge_scan(PyObject *self, PyObject *args)
                           &o_ids, &o_off, &radius, &step, &c_row, &c_col, &max_row, &full_min, &k3, &k4, &kout,
                           &o_rows, &o_cols, &o_out_ids))
         return NULL;
-    if (n_rays < 1 || n_s < 2) {
+    if (n_rays < 1 || n_s < 2 || n_rays > PY_SSIZE_T_MAX / 8 / n_s) {
         PyErr_SetString(PyExc_ValueError, "edge_scan: need at least one ray of two samples");
         return NULL;
     }
@@ -280,7 +285,7 @@ static PyObject *edge_scan(PyObject *self, PyObject *args)
     }
     double level = 0.5 * (inner + upper_median_f(scratch, 2 * n_rays));
     Py_ssize_t m = crossings(prof, n_rays, n_s, inside, offsets, radius, step, level, idx, ks, r_edge);
-    int full = (double)m >= full_min;
+    int full = m > 0 && (double)m >= full_min;
     for (Py_ssize_t j = 0; full && j < m; j++)
         if (c_row + d_row[idx[j]] * r_edge[j] >= max_row)
             full = 0;
@@ -329,10 +334,8 @@ static PyObject *taubin(PyObject *self, PyObject *args)
     Py_ssize_t n;
     if (!PyArg_ParseTuple(args, "OOn", &o_rows, &o_cols, &n))
         return NULL;
-    if (n < 3) {
-        PyErr_SetString(PyExc_ValueError, "taubin: need at least 3 points");
-        return NULL;
-    }
+    if (n >= 0 && n < 3)
+        Py_RETURN_NONE; /* no circle: degenerate, as the NumPy twin's division by zero */
     Py_buffer br, bc;
     if (get_buffer(o_rows, &br, "d", 8, n, 0, "rows") < 0)
         return NULL;
@@ -370,8 +373,10 @@ static PyObject *taubin(PyObject *self, PyObject *args)
             xn = 0.0;
             break;
         }
-        double x_old = xn;
-        xn = x_old - yn / (a1 + xn * (2.0 * a2 + 3.0 * xn * a3));
+        double x_old = xn, slope = a1 + xn * (2.0 * a2 + 3.0 * xn * a3);
+        if (slope == 0.0)
+            Py_RETURN_NONE; /* the NumPy twin's ZeroDivisionError */
+        xn = x_old - yn / slope;
         if (xn != 0.0 && fabs((xn - x_old) / xn) < 1e-12)
             break;
     }
@@ -490,7 +495,7 @@ static PyMethodDef methods[] = {
      "          centre_row, centre_col, max_row_px, full_min, k3, k4, k_out, rows_out, cols_out, ids_out)\n"
      "--\n\nEdge points of edge_points() after the remap; returns how many were written."},
     {"taubin", taubin, METH_VARARGS,
-     "taubin(rows, cols, n)\n--\n\nTaubin circle (row, col, radius), or None if degenerate."},
+     "taubin(rows, cols, n)\n--\n\nTaubin circle (row, col, radius), or None if degenerate (n < 3 included)."},
     {"refine", refine, METH_VARARGS,
      "refine(rows, cols, n, shape_px_or_None, row, col, radius, n_iter, weights_out, cov_out)\n--\n\n"
      "Geometric circle fit (row, col, radius, rms); None if the normal matrix is singular."},

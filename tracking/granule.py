@@ -206,7 +206,8 @@ def _sample_rays(norm: np.ndarray | FrameROI, origin: tuple[float, float], centr
             frame, inv, gain, r0, c0 = norm.frame, norm.inv_background, norm.inv_gain, norm.r0, norm.c0
         else:
             frame, inv, gain, r0, c0 = norm, None, 1.0, 0, 0
-        if frame.dtype in _SAMPLED_DTYPES and frame.flags.c_contiguous and (inv is None or inv.flags.c_contiguous):
+        inv_ok = inv is None or (inv.dtype == np.float32 and inv.flags.c_contiguous)
+        if frame.dtype in _SAMPLED_DTYPES and frame.flags.c_contiguous and inv_ok:
             h, w = norm.shape
             out = np.empty((d_row.size, radii.size), np.float32)
             _native.sample_rays(frame, frame.shape[0], frame.shape[1], inv, gain, r0, c0, h, w, cy, cx,
@@ -277,6 +278,9 @@ def edge_points(
     """
     rays = grid.rays_outside(excluded_half_angle_rad)
     d_row, d_col, ray_ids = rays.d_row, rays.d_col, rays.ids
+    if not (ray_ids.size and math.isfinite(centre[0]) and math.isfinite(centre[1]) and math.isfinite(radius_px)):
+        # Every ray excluded, or nothing to cast them from: no edge points.
+        return np.empty(0), np.empty(0), np.empty(0, np.intp), int(d_row.size)
     radii = radius_px + grid.offsets_px
     h, w = norm.shape
     # A ray is a straight segment: it lies in the region iff both its ends do.
@@ -301,7 +305,7 @@ def edge_points(
     # 4 px inside. On a partial arc it would move the centre: a level other than the end-level
     # shifts the motion-blurred top and bottom edges differently from the sharp sides.
     step = float(radii[1] - radii[0])
-    if _native is not None and d_row.size:
+    if _native is not None:
         n_rays = d_row.size
         rows, cols, ids = np.empty(n_rays), np.empty(n_rays), np.empty(n_rays, np.intp)
         back3 = round(3.0 / step)
@@ -348,7 +352,8 @@ def _crossings(
     p0 = flat[at]
     p1 = flat[at + 1]
     frac = (level - p0) / np.maximum(p1 - p0, 1e-6)
-    return idx, k, radii[k] + frac * (radii[1] - radii[0])
+    # float32 fraction, float64 radius (explicitly: NumPy 1.x would keep the product float32)
+    return idx, k, radii[k] + frac.astype(np.float64) * (radii[1] - radii[0])
 
 
 def fast_median(values: np.ndarray, *, overwrite: bool = False) -> float:

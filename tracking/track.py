@@ -66,7 +66,7 @@ class TrackSettings:
         A fit from less than this fraction of the rays is flagged "partial".
     bridge_exclusion_rad : float
         After the impact, edge points within this angle of straight down (the bridge attachment
-        and its meniscus) are not used, rad; wider where the measured bridge is wider.
+        and its meniscus) are not used, rad (at most pi/2); wider where the measured bridge is wider.
     film_margin_px : float
         Edge points closer than this to the film surface are not used (meniscus, mirror image),
         px; after the impact the margin grows by ``MENISCUS_FRACTION`` of the radius.
@@ -106,6 +106,9 @@ class TrackSettings:
                 raise ValueError(f"TrackSettings.{name} must be a positive integer, got {value!r}")
         if self.n_rays < 16:
             raise ValueError(f"TrackSettings.n_rays must be at least 16, got {self.n_rays}")
+        if not self.bridge_exclusion_rad <= 0.5 * math.pi:
+            raise ValueError("TrackSettings.bridge_exclusion_rad must be at most pi/2 (the lower half of "
+                             f"the outline), got {self.bridge_exclusion_rad!r}")
 
 
 @dataclass(frozen=True)
@@ -387,8 +390,9 @@ def track_recording(
     n = access.n_frames
     samples, cached = _background_samples(access, settings.background_frames)
     prefetch = getattr(access.frames, "prefetch", None)
-    if prefetch is not None and len(cached) < n:
-        prefetch(len(cached))  # a video decodes the loop's next frames during the model
+    first_unread = next((i for i in range(n) if i not in cached), None)
+    if prefetch is not None and first_unread is not None:
+        prefetch(first_unread)  # a video decodes the loop's next frames during the model
     background = estimate_background(samples)
     lines = find_scene_lines(background)
     tail = [i for i in range(n - 2, n) if i not in cached]

@@ -72,7 +72,8 @@ def test_not_a_recording_is_a_type_error():
 @pytest.mark.parametrize(
     "field,value,match",
     [("n_rays", 4, "at least 16"), ("edge_search_px", -1.0, "positive"),
-     ("min_partial_arc", 1.5, "between 0 and 1"), ("rest_frames", 0, "positive integer")],
+     ("min_partial_arc", 1.5, "between 0 and 1"), ("rest_frames", 0, "positive integer"),
+     ("bridge_exclusion_rad", 3.5, "at most pi/2")],
 )
 def test_bad_settings_name_the_field(field, value, match):
     with pytest.raises(ValueError, match=f"TrackSettings.{field}.*{match}"):

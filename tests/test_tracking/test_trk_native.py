@@ -182,3 +182,86 @@ def test_ray_samples_are_bilinear_and_replicate_the_border():
             granule._native = saved
         np.testing.assert_allclose(prof[0], [5.25 + 3.0, 8.5 + 3.0, 19.0 + 3.0], rtol=1e-6)
         np.testing.assert_allclose(prof[1], [5.0 + 3.125, 5.0 + 4.75, 5.0 + 14.5], rtol=1e-6)
+
+
+def _both_paths(function, *args, **kwargs):
+    """``function`` with the extension, then with the NumPy code."""
+    saved = granule._native
+    try:
+        native = function(*args, **kwargs)
+        granule._native = None
+        reference = function(*args, **kwargs)
+    finally:
+        granule._native = saved
+    return native, reference
+
+
+@pytest.mark.parametrize("centre, radius", [((float("nan"), 30.0), 10.0), ((30.0, float("inf")), 10.0),
+                                            ((30.0, 30.0), float("nan"))])
+def test_a_non_finite_guess_gives_no_edge_points(centre, radius):
+    # A NaN coordinate would index out of the frame (it once crashed the interpreter).
+    frame = np.full((64, 99), 200, np.uint8)
+    roi = granule.FrameROI(frame, np.full(frame.shape, 1 / 200, np.float32), 1.0, 4, 60, 4, 60)
+    for rows, cols, rays, _ in _both_paths(edge_points, roi, roi.origin, centre, radius, RayGrid.make(32, 7.0)):
+        assert rows.size == cols.size == rays.size == 0
+
+
+def test_the_sampler_stays_inside_the_region_for_any_coordinate():
+    # Called directly with NaN and huge coordinates: every sample is a pixel of the region.
+    frame = np.arange(10 * 99, dtype=np.uint8).reshape(10, 99)
+    out = np.empty((3, 2), np.float32)
+    d = np.array([1.0, -1.0, 0.0])
+    granule._native.sample_rays(frame, 10, 99, None, 1.0, 2, 3, 5, 6, float("nan"), 1e300, d, d,
+                                np.array([0.0, -1e300]), 3, 2, out)
+    assert np.isin(out, frame[2:7, 3:9]).all()
+
+
+def test_sizes_that_overflow_are_refused():
+    frame, out, d = np.zeros(0, np.uint8), np.empty((1, 1), np.float32), np.ones(1)
+    with pytest.raises(ValueError):  # 2**32 x 2**32 px would wrap to the empty buffer's size
+        granule._native.sample_rays(frame, 2**32, 2**32, None, 1.0, 0, 0, 2, 2, 0.5, 0.5, d, d, np.zeros(1), 1, 1, out)
+    frame = np.zeros((10, 99), np.uint8)
+    with pytest.raises(ValueError):  # r0 + h would overflow
+        granule._native.sample_rays(frame, 10, 99, None, 1.0, 2**63 - 2, 0, 2, 99, 0.0, 0.0, d, d, np.zeros(1), 1, 1, out)
+
+
+def test_nan_pixels_give_the_same_edge_points():
+    # Masked (NaN) pixels: the medians order NaN last as numpy.sort does, the crossing keeps
+    # np.maximum's NaN.
+    rng = np.random.default_rng(5)
+    grid = RayGrid.make(96, 7.0)
+    for _ in range(20):
+        roi = _disc_roi((60.0, 55.0), 30.0)
+        roi[rng.integers(0, roi.shape[0], 60), rng.integers(0, roi.shape[1], 60)] = np.nan
+        native, reference = _both_paths(edge_points, roi, (0.0, 0.0), (60.3, 54.8), 30.5, grid)
+        np.testing.assert_array_equal(native[2], reference[2])
+        np.testing.assert_allclose(native[0], reference[0], rtol=0, atol=1e-9)
+
+
+def test_a_float64_background_is_read_by_the_numpy_path():
+    frame = _disc_roi((40.0, 40.0), 20.0)
+    inv64 = np.ones(frame.shape)  # not float32: the compiled sampler cannot take it
+    roi = granule.FrameROI(frame, inv64, 1.0, 0, 80, 0, 80)
+    native, reference = _both_paths(edge_points, roi, roi.origin, (40.0, 40.0), 20.0, RayGrid.make(64, 6.0))
+    assert native[0].size == 64
+    np.testing.assert_array_equal(native[0], reference[0])
+
+
+def test_no_rays_left_gives_no_edge_points():
+    roi = _disc_roi((60.0, 55.0), 30.0)
+    for rows, _, _, _ in _both_paths(edge_points, roi, (0.0, 0.0), (60.0, 55.0), 30.0, RayGrid.make(32, 7.0),
+                                     excluded_half_angle_rad=3.2):
+        assert rows.size == 0
+
+
+@pytest.mark.parametrize("n", [0, 1, 2])
+def test_too_few_points_for_a_circle_raise_alike(n):
+    rows, cols = np.arange(float(n)), np.arange(float(n)) ** 2
+    saved = granule._native
+    try:
+        for native in (saved, None):
+            granule._native = native
+            with pytest.raises(ZeroDivisionError):
+                taubin_circle(rows, cols)
+    finally:
+        granule._native = saved

@@ -8,6 +8,7 @@ See docs/recordings.md for the formats, the metadata order and the numbers measu
 """
 
 from tracking.errors import RecordingError
+from tracking.io._opencv import set_decode_ahead
 from tracking.io.base import ArraySource, FrameSource
 from tracking.io.metadata import MetaValue
 from tracking.io.open import find_recordings, open_frames, open_recording
@@ -22,4 +23,5 @@ __all__ = [
     "find_recordings",
     "open_frames",
     "open_recording",
+    "set_decode_ahead",
 ]

@@ -49,6 +49,10 @@ from tracking.io.base import FrameSource, bit_depth_of
 #: FFmpeg decoder threads per video (see the module docstring).
 DECODER_THREADS = 1
 SKIP_BY_DECODING = 32
+#: ``VideoSource._next`` when where the decoder stands is not known: the next request seeks.
+_UNKNOWN = -SKIP_BY_DECODING - 1
+#: Decoding ahead on (see :func:`set_decode_ahead`).
+_DECODE_AHEAD = True
 CACHE_FRAMES = 16
 #: Least time between handing out a frame and being asked for the next one that makes decoding
 #: ahead worth the hand-over between threads (tens of microseconds), s.
@@ -86,9 +90,7 @@ class VideoSource(FrameSource):
         if path.stat().st_size == 0:
             raise RecordingError(path, "file is empty")
         _check_signature(path)
-        cap = cv2.VideoCapture(
-            str(path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0, cv2.CAP_PROP_N_THREADS, DECODER_THREADS]
-        )
+        cap = _capture(path)
         if not cap.isOpened():
             raise RecordingError(
                 path,
@@ -96,9 +98,11 @@ class VideoSource(FrameSource):
                 "or a codec it cannot decode)",
             )
         self._cap = cap
+        self._pid = os.getpid()
         self._lock = threading.Lock()
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         self._ahead: _DecodeAhead | None = None  # started on the first read ahead
+        self._end_ahead: weakref.finalize | None = None
         self._last_read = -2  # the frame last handed out after a decode
         self._handed_out_s = 0.0  # perf_counter() when it was handed out
         ok, first = cap.read()
@@ -129,20 +133,13 @@ class VideoSource(FrameSource):
 
     def _read_frame(self, index: int) -> np.ndarray:
         asked_s = time.perf_counter()
+        self._after_fork()
         with self._lock:
             if index in self._cache:
                 self._cache.move_to_end(index)
-                return self._cache[index].copy()
-            cap = self._cap
-            if cap is None:
-                raise self._error("the recording has been closed")
-            while self._queued() and self._next <= index:
-                self._take_ahead()
-            if index in self._cache:
                 frame = self._cache[index]
             else:
-                self._stop_ahead()
-                frame = self._decode(cap, index)
+                frame = self._fetch(index)
             working = asked_s - self._handed_out_s >= READ_AHEAD_MIN_GAP_S
             if index == self._last_read + 1 and working:
                 self._queue_ahead()
@@ -150,6 +147,20 @@ class VideoSource(FrameSource):
             frame = frame.copy()
             self._handed_out_s = time.perf_counter()
             return frame
+
+    def _fetch(self, index: int) -> np.ndarray:
+        """Frame ``index`` (not cached): from the frames decoded ahead when it is among them or
+        a short way after, else decoded here (the decode-ahead thread stopped first)."""
+        cap = self._cap
+        if cap is None:
+            raise self._error("the recording has been closed")
+        if index < self._next + self._queued() + SKIP_BY_DECODING:
+            while self._queued() and self._next <= index:
+                self._take_ahead()
+        if index in self._cache:
+            return self._cache[index]
+        self._stop_ahead()
+        return self._decode(cap, index)
 
     def _decode(self, cap: cv2.VideoCapture, index: int) -> np.ndarray:
         """Decode frame ``index`` here (the decode-ahead thread idle), seeking if it is not
@@ -162,10 +173,12 @@ class VideoSource(FrameSource):
                 self._next = index
             while self._next < index:
                 if not cap.grab():
-                    raise self._error(f"cannot decode frame {self._next} (truncated file?)")
+                    self._next = _UNKNOWN
+                    raise self._error(f"cannot decode frame {index} (truncated file?)")
                 self._next += 1
             ok, frame = cap.read()
         if not ok or frame is None:
+            self._next = _UNKNOWN  # the decoder may have consumed the frame's packet
             raise self._error(f"cannot decode frame {index} (truncated file?)")
         self._next = index + 1
         frame = _grey(frame)
@@ -175,70 +188,98 @@ class VideoSource(FrameSource):
     def prefetch(self, start: int) -> None:
         """Start decoding frames ``start``, ``start + 1``, ... ahead on the worker thread when
         the decoder stands at ``start`` (nothing otherwise: a hint never makes it seek)."""
+        self._after_fork()
         with self._lock:
             if self._cap is not None and self._next <= start <= self._next + self._queued():
                 self._last_read = start - 1
                 self._queue_ahead()
 
-    def _live_ahead(self) -> _DecodeAhead | None:
-        """The decode-ahead thread of this process, if one runs."""
-        if self._ahead is not None and not self._ahead.alive():
-            # A forked child: the parent's thread and its frames are not here, and where the
-            # copied decoder stands is unknown.
-            self._ahead = None
-            self._next = -SKIP_BY_DECODING - 1
-        return self._ahead
+    def _after_fork(self, *, reopen: bool = True) -> None:
+        """In a forked child: a capture of its own (unless ``reopen`` is False: closing). The
+        inherited one shares its file offset with the parent's (reading it would move the
+        parent's decoder too), so it is kept unused, never released; the parent's decode-ahead
+        thread and lock are not the child's."""
+        if self._pid == os.getpid():
+            return
+        self._pid = os.getpid()
+        self._lock = threading.Lock()
+        self._inherited = (self._cap, self._ahead, self._end_ahead)
+        if self._end_ahead is not None:
+            self._end_ahead.detach()
+        self._ahead, self._end_ahead = None, None
+        if self._cap is not None:
+            self._cap = _capture(self.path) if reopen else None
+            self._next = 0
 
     def _queued(self) -> int:
         """Frames asked of the decode-ahead thread and not yet taken."""
-        ahead = self._live_ahead()
-        return ahead.pending if ahead is not None else 0
+        return self._ahead.pending if self._ahead is not None else 0
 
     def _queue_ahead(self) -> None:
-        """Ask for the frames after the last one asked for, up to ``READ_AHEAD_BYTES`` ahead."""
-        if self._live_ahead() is None:
-            self._ahead = _DecodeAhead(self._cap)  # first use, or a forked child's own
+        """Ask for the frames after the last one asked for, up to ``READ_AHEAD_BYTES`` ahead
+        (nothing while the decoder's position is unknown, or with decoding ahead switched off)."""
+        if self._next < 0 or not _DECODE_AHEAD:
+            return
+        if self._ahead is None:
+            self._ahead = _DecodeAhead(self._cap)
             # A source dropped without close(), or still open at exit, ends its thread (which
             # holds only the capture) before the capture goes: OpenCV aborts the process if
             # it is torn down under a running decode.
             self._end_ahead = weakref.finalize(self, self._ahead.shutdown)
+        shape, dtype = self._decoded_like
+        most = max(READ_AHEAD_BYTES // (int(np.prod(shape)) * dtype.itemsize), 2)
         queued = self._next + self._ahead.pending
-        most = max(READ_AHEAD_BYTES // (self._shape[0] * self._shape[1] * self._dtype.itemsize), 2)
         for _ in range(min(most - self._ahead.pending, self._n_frames - queued)):
-            self._ahead.ask(np.empty(*self._decoded_like))
+            self._ahead.ask(np.empty(shape, dtype))
 
     def _take_ahead(self) -> None:
         """Wait for the oldest frame decoded ahead and cache it as frame ``self._next``. A
         failed read leaves the position unknown: the rest is dropped and the next request
         seeks."""
-        ok, frame = self._ahead.take()
-        if ok and frame is not None:
-            self._remember(self._next, _grey(frame))
-            self._next += 1
-        else:
-            self._stop_ahead(keep=False)
-            self._next = -SKIP_BY_DECODING - 1
+        with self._abandon_ahead_on_interrupt():
+            ok, frame = self._ahead.take()
+            if ok and frame is not None:
+                self._remember(self._next, _grey(frame))
+                self._next += 1
+                return
+        self._stop_ahead(keep=False)
+        self._next = _UNKNOWN
 
     def _stop_ahead(self, keep: bool = True) -> None:
         """Skip the reads ahead not yet started and wait for the one running. Its frame is
         cached (``keep``), so the decoder is then idle at ``self._next``; a dropped or failed
         frame leaves the position unknown and the next request seeks."""
-        if self._live_ahead() is None:
+        if self._ahead is None:
             return
-        self._ahead.skipping = True
-        lost = False
-        while self._ahead.pending:
-            ok, frame = self._ahead.take()
-            if ok is None:  # skipped, never decoded
-                continue
-            if keep and not lost and ok and frame is not None:
-                self._remember(self._next, _grey(frame))
-                self._next += 1
-            else:
-                lost = True
-        self._ahead.skipping = False
+        with self._abandon_ahead_on_interrupt():
+            self._ahead.skipping = True
+            lost = False
+            while self._ahead.pending:
+                ok, frame = self._ahead.take()
+                if ok is None:  # skipped, never decoded
+                    continue
+                if keep and not lost and ok and frame is not None:
+                    self._remember(self._next, _grey(frame))
+                    self._next += 1
+                else:
+                    lost = True
+            self._ahead.skipping = False
         if lost:
-            self._next = -SKIP_BY_DECODING - 1
+            self._next = _UNKNOWN
+
+    @contextmanager
+    def _abandon_ahead_on_interrupt(self) -> Iterator[None]:
+        """An exception while frames are handed over (Ctrl-C in a wait) would leave the count
+        of frames in flight wrong and every later frame misnumbered: the thread is ended and
+        waited for, and the next request seeks."""
+        try:
+            yield
+        except BaseException:
+            if self._end_ahead is not None:
+                self._end_ahead()
+            self._ahead, self._end_ahead = None, None
+            self._next = _UNKNOWN
+            raise
 
     def _remember(self, index: int, frame: np.ndarray) -> None:
         self._cache[index] = frame
@@ -246,14 +287,38 @@ class VideoSource(FrameSource):
             self._cache.popitem(last=False)
 
     def close(self) -> None:
+        self._after_fork(reopen=False)
         with self._lock:
-            if self._live_ahead() is not None:
+            if self._end_ahead is not None:
                 self._end_ahead()
-            self._ahead = None
+            self._ahead, self._end_ahead = None, None
             if self._cap is not None:
                 self._cap.release()
                 self._cap = None
             self._cache.clear()
+
+
+def set_decode_ahead(enabled: bool) -> None:
+    """Switch decoding ahead on or off for the videos of this process (on by default).
+
+    A worker of a pool that already keeps every core busy gains nothing from a second thread
+    per recording and loses to the hand-overs (5 % on the 50-drop batch with ``--jobs 2`` on
+    2 cores, benchmarks/results/process_batch.md): ``restitution.executor`` switches it off there.
+
+    Parameters
+    ----------
+    enabled : bool
+        Decode ahead for consumers that work between frames, and on ``prefetch``.
+    """
+    global _DECODE_AHEAD
+    _DECODE_AHEAD = bool(enabled)
+
+
+def _capture(path: Path) -> cv2.VideoCapture:
+    """An OpenCV capture of ``path``: grey data as stored, FFmpeg on ``DECODER_THREADS``."""
+    return cv2.VideoCapture(
+        str(path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_CONVERT_RGB, 0, cv2.CAP_PROP_N_THREADS, DECODER_THREADS]
+    )
 
 
 class _DecodeAhead:
@@ -296,8 +361,9 @@ class _DecodeAhead:
         self._requests.put(buffer)
 
     def take(self) -> tuple[bool | None, np.ndarray | None]:
+        result = self._results.get()  # counted only once taken: an interrupted wait leaves it
         self.pending -= 1
-        return self._results.get()
+        return result
 
     def shutdown(self) -> None:
         """Skip the reads not yet started, end the thread and wait for the read running."""
