@@ -173,8 +173,8 @@ class VideoSource(FrameSource):
                 self._next = index
             while self._next < index:
                 if not cap.grab():
-                    self._next = _UNKNOWN
-                    raise self._error(f"cannot decode frame {index} (truncated file?)")
+                    failed, self._next = self._next, _UNKNOWN
+                    raise self._error(f"cannot decode frame {failed} (truncated file?)")
                 self._next += 1
             ok, frame = cap.read()
         if not ok or frame is None:
