@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from restitution.errors import ProcessError
-from restitution.executor import open_executor, run_tasks
+from restitution.executor import open_executor, run_tasks, workers_decode_ahead
 from restitution.outputs import (
     atomic_write,
     input_key,
@@ -99,3 +99,9 @@ def test_boolean_cells_read_back_the_same_everywhere(cell, expected):
     # drops.csv's `stuck` as pandas writes it (True / 1.0), as a user may have typed it (yes),
     # or empty: stats, compare and the report all read it through parse_flag.
     assert parse_flag(cell) is expected
+
+
+@pytest.mark.parametrize(("workers", "cores", "ahead"), [(2, 2, False), (2, 4, True), (3, 4, False), (1, 2, True)])
+def test_pool_workers_decode_ahead_only_with_a_core_to_spare(workers, cores, ahead):
+    # Each worker's decode-ahead thread needs a core of its own (benchmarks/process_batch.py).
+    assert workers_decode_ahead(workers, cores) is ahead
