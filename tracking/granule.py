@@ -184,6 +184,7 @@ class FrameROI:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """Rows and columns of the region, px."""
         return self.r1 - self.r0, self.c1 - self.c0
 
     @property
