@@ -402,8 +402,10 @@ def _crossed(g0: float, g1: float, direction: int) -> bool:
     return g0 * g1 <= 0.0 and g0 != 0.0
 
 
-def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic) -> float:
-    """σ in [0, 1] of the event's zero on the step's dense output.
+def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic,
+            upper: float = 1.0) -> float:
+    """σ in [0, ``upper``] of the event's zero on the step's dense output (``upper`` <= 1: the
+    bracket's end, where the event has crossed).
 
     Illinois (modified regula falsi) on the bracket [0, 1]: superlinear, never leaves the
     bracket, and without the per-call overhead of scipy's brentq (events are located
@@ -411,7 +413,7 @@ def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic) -
     ``qy``, ``qv``: the step's dense-output coefficients (:func:`_dense_coefficients`).
     """
     if ev.y_level is not None:
-        sigma = _locate_level(ev.y_level, y, h, qy)
+        sigma = _locate_level(ev.y_level, y, h, qy, upper)
         if sigma is not None:
             return sigma
     func = ev.func
@@ -422,10 +424,10 @@ def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic) -
         return func(y + h * s * (y1 + s * (y2 + s * (y3 + s * y4))),
                     v + h * s * (v1 + s * (v2 + s * (v3 + s * v4))))
 
-    a, b = 0.0, 1.0
+    a, b = 0.0, upper
     ga, gb = g(a), g(b)
     if gb == 0.0 or ga * gb > 0.0:
-        return 1.0
+        return upper
     for _ in range(60):
         c = b - gb * (b - a) / (gb - ga)
         gc = g(c)
@@ -442,19 +444,19 @@ def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic) -
     return b
 
 
-def _locate_level(level: float, y: float, h: float, qy: Quartic) -> float | None:
-    """σ in [0, 1] where the dense output of y reaches ``level``, by Newton's method.
+def _locate_level(level: float, y: float, h: float, qy: Quartic, upper: float = 1.0) -> float | None:
+    """σ in [0, ``upper``] where the dense output of y reaches ``level``, by Newton's method.
 
-    Starts from the linear interpolation between the step's ends (the bracket [0, 1]
+    Starts from the linear interpolation between the bracket's ends (the bracket [0, upper]
     holds the root), converges in 3-4 iterations; None if an iterate leaves the bracket or
     8 do not converge to 1e-15 (the caller falls back to the regula falsi).
     """
     y1, y2, y3, y4 = qy
     p0 = y - level
-    p1 = p0 + h * (y1 + y2 + y3 + y4)
+    p1 = p0 + h * upper * (y1 + upper * (y2 + upper * (y3 + upper * y4)))
     if p0 == p1:
         return None
-    s = p0 / (p0 - p1)
+    s = upper * p0 / (p0 - p1)
     for _ in range(8):
         p = p0 + h * s * (y1 + s * (y2 + s * (y3 + s * y4)))
         dp = h * (y1 + s * (2.0 * y2 + s * (3.0 * y3 + s * 4.0 * y4)))
@@ -462,11 +464,15 @@ def _locate_level(level: float, y: float, h: float, qy: Quartic) -> float | None
             return None
         step = p / dp
         s -= step
-        if not 0.0 <= s <= 1.0:
+        if not 0.0 <= s <= upper:
             return None
         if -1e-15 < step < 1e-15:
             return s
     return None
+
+#: The zero of v on a step's dense output: where y has its extremum.
+_EXTREMUM = Event("extremum", lambda y, v: v, 0)
+
 
 def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float, h: float,
                  ky: tuple[float, ...], kv: tuple[float, ...], y_new: float,
@@ -479,25 +485,36 @@ def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float
     best: tuple[int, float, float] | None = None
     qy: Quartic | None = None
     qv: Quartic | None = None
+    reversed_at: float | None = None  # σ of the extremum of y when the motion reverses
     for i, ev in enumerate(events):
         g_new = ev.func(y_new, v_new)
         g0 = g_old[i]
         g_old[i] = g_new
         direction = ev.direction  # _crossed, inlined: this runs after every step
         if direction < 0:
-            if not g0 > 0.0 >= g_new:
-                continue
+            crossed = g0 > 0.0 >= g_new
         elif direction > 0:
-            if not g0 < 0.0 <= g_new:
-                continue
-        elif not (g0 * g_new <= 0.0 and g0 != 0.0):
-            continue
-        if g_new == 0.0:
-            sigma = 1.0
+            crossed = g0 < 0.0 <= g_new
         else:
-            if qy is None:
-                qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
-            sigma = _locate(ev, y, v, h, qy, qv)
+            crossed = g0 * g_new <= 0.0 and g0 != 0.0
+        if qy is None and (crossed or (ev.smooth and ev.y_level is not None and v * v_new < 0.0)):
+            qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
+        if crossed:
+            sigma = 1.0 if g_new == 0.0 else _locate(ev, y, v, h, qy, qv)
+        elif ev.smooth and ev.y_level is not None and v * v_new < 0.0:
+            # A position level grazed by a step that reverses the motion (a rebound's apex
+            # just past the rupture height, in steps grown long under constant forces): both
+            # ends lie on one side, the extremum of y on the other.
+            if reversed_at is None:
+                reversed_at = _locate(_EXTREMUM, y, v, h, qy, qv)
+            s_ext = reversed_at
+            g_ext = ev.func(y + h * s_ext * (qy[0] + s_ext * (qy[1] + s_ext * (qy[2] + s_ext * qy[3]))),
+                            v + h * s_ext * (qv[0] + s_ext * (qv[1] + s_ext * (qv[2] + s_ext * qv[3]))))
+            if not _crossed(g0, g_ext, direction):
+                continue
+            sigma = s_ext if g_ext == 0.0 else _locate(ev, y, v, h, qy, qv, upper=s_ext)
+        else:
+            continue
         if best is None or sigma < best[1]:
             best = (i, sigma, g0)
     if best is None:

@@ -93,3 +93,31 @@ def test_neck_shrinks_as_the_bridge_stretches() -> None:
     assert np.all(np.diff(neck) < 0.0) and np.all(neck > 0.0)
     # the neck is narrower than the wetted circle on the granule
     assert neck[0] < 0.875e-3 * math.sin(geo.wetted_angle_rad)
+
+
+def _apex_height_m(result) -> float:
+    """Highest point of the granule's dense trajectory above the film surface, m."""
+    t = np.linspace(0.0, result.t_end_s, 200_001)
+    return float(-np.nanmin(result.sol(t)[0]))
+
+
+def test_a_rupture_grazed_at_the_apex_is_not_missed():
+    # Past the attraction limit only constant forces act, so the steps grow long; a step that
+    # starts below the rupture height, passes the apex above it and ends below it again
+    # must still see the rupture (both ends lie on one side of the level). Invariant: a drop
+    # called stuck never rose past the rupture height; one that rebounds has e_n > 0.
+    base = ImpactParams.paper_default().replace(layer_thickness_m=20e-6)
+    verdicts = []
+    for v in np.linspace(0.44, 0.47, 7):
+        r = simulate_impact(base.replace(impact_velocity_m_s=float(v)))
+        if r.stuck:
+            assert _apex_height_m(r) <= r.setup.rupture_height_m, v
+        else:
+            assert r.e_n > 0.0 and "ruptured" in r.message, v
+        verdicts.append(r.stuck)
+    assert verdicts[0] and not verdicts[-1]  # the threshold lies inside the range
+    # the same with the rupture height just below the free rebound's apex
+    free = simulate_impact(ImpactParams.paper_default().replace(rupture_height_m=0.5))
+    for fraction in (0.95, 0.99):
+        r = simulate_impact(ImpactParams.paper_default().replace(rupture_height_m=fraction * _apex_height_m(free)))
+        assert not r.stuck, fraction
