@@ -252,12 +252,38 @@ def measured_conditions(drops: pd.DataFrame, stats: pd.DataFrame) -> tuple[pd.Da
         The condition columns (:func:`condition_columns`).
     """
     columns = condition_columns(drops, stats)
+    _check_groups_are_conditions(drops, columns)
     measured = measured_per_condition(drops, columns)
     stats_part = stats[[*columns, *REQUIRED_STATS_COLUMNS]]
     table = measured.merge(stats_part, on=list(columns), how="inner")
     if table.empty:
         raise CompareError("no condition of stats.csv matches the drops of drops.csv")
     return table, columns
+
+
+def _check_groups_are_conditions(drops: pd.DataFrame, columns: Sequence[str]) -> None:
+    """Refuse stats.csv groups that mix physical conditions: a field the simulator takes
+    (:data:`CONDITION_TO_PARAM`) that drops.csv has but stats.csv did not group by (``wetimpact
+    stats --by``) and that differs inside a group would be simulated at one value for all.
+
+    Raises
+    ------
+    CompareError
+        Naming the field, the values mixed and the group.
+    """
+    good = drops[drops["status"].astype(str) == "ok"]
+    for field in CONDITION_TO_PARAM:
+        if field in columns or field not in good.columns:
+            continue
+        for key, group in good.groupby(list(columns), dropna=False):
+            values = sorted(map(str, pd.unique(group[field].dropna())))
+            if len(values) > 1 or (values and group[field].isna().any()):
+                label = ", ".join(f"{c} {v}" for c, v in zip(columns, key if isinstance(key, tuple) else (key,)))
+                raise CompareError(
+                    f"stats.csv puts drops of different {field} ({', '.join(values)}) into one "
+                    f"condition ({label}); run `wetimpact stats` with --by including {field} "
+                    "(or without --by) before compare"
+                )
 
 
 def compare_conditions(drops: pd.DataFrame, stats: pd.DataFrame, settings: CompareSettings, *,
@@ -290,6 +316,13 @@ def compare_conditions(drops: pd.DataFrame, stats: pd.DataFrame, settings: Compa
     table, columns = measured_conditions(drops, stats)
     rows = []
     for _, row in table.iterrows():
+        if not pd.notna(row["layer_thickness_mm"]):
+            # no film thickness: the base parameters' would be simulated as if it were this one
+            rows.append(dict(_NOT_SIMULATED, sim_message="layer_thickness_mm unknown for this "
+                             "condition (sidecar / experiment.json): not simulated"))
+            if progress is not None:
+                progress(1)
+            continue
         params = params_for_condition(
             row, settings.base_params, v_impact_m_s=row["v_impact_m_s"],
             rupture_height_mm=row["rupture_height_mm"],
@@ -304,6 +337,11 @@ def compare_conditions(drops: pd.DataFrame, stats: pd.DataFrame, settings: Compa
     out["e_n_residual"] = out["e_n_mean"] - out["e_n_sim"]
     out["inside_ci"] = (out["e_n_sim"] >= out["e_n_ci_low"]) & (out["e_n_sim"] <= out["e_n_ci_high"])
     return out[[*columns, *COMPARE_COLUMNS]]
+
+
+#: The simulated columns of a condition that could not be simulated.
+_NOT_SIMULATED = {"e_n_sim": math.nan, "rupture_height_mm_sim": math.nan, "stuck_sim": False,
+                  "sim_status": -1, "sim_message": ""}
 
 
 def _simulated_columns(result: SimulationResult) -> dict[str, object]:

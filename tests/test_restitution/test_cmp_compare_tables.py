@@ -112,3 +112,34 @@ def test_ci_summary_does_not_count_conditions_without_a_ci_as_misses() -> None:
     # was "2 of 4 conditions": the condition without a CI looked like a miss of the model
     assert ci_summary(table) == "2 of 3 conditions; 1 with fewer than two good drops have no CI"
     assert ci_summary(table.iloc[:2]) == "1 of 2 conditions"
+
+
+def test_stats_groups_that_mix_liquids_are_refused():
+    # `wetimpact stats --by layer_thickness_mm` over two liquids: one stats row holds drops of
+    # 4.5 and 20 mPa s; simulating it at one viscosity would compare unlike with unlike.
+    drops = _drops()
+    drops.loc[drops["video"].isin(["a2", "a3"]), "viscosity_mPas"] = 20.0
+    stats = _stats().drop(columns="viscosity_mPas")
+    with pytest.raises(CompareError, match=r"different viscosity_mPas \(20.0, 4.5\).*--by"):
+        measured_conditions(drops, stats)
+
+
+def test_a_condition_without_a_film_thickness_is_not_simulated():
+    from restitution.compare import CompareSettings, compare_conditions
+
+    drops = _drops()
+    drops.loc[drops["layer_thickness_mm"] == 0.5, "layer_thickness_mm"] = np.nan
+    stats = _stats()
+    stats.loc[1, "layer_thickness_mm"] = np.nan
+    simulated = []
+
+    def simulator(params):
+        simulated.append(params.flat()["layer_thickness_m"])
+        from simulate.integrate import simulate_impact
+        return simulate_impact(params)
+
+    table = compare_conditions(drops, stats, CompareSettings(ImpactParams.paper_default()), simulator=simulator)
+    unknown = table[table["layer_thickness_mm"].isna()].iloc[0]
+    assert unknown["sim_status"] == -1 and "layer_thickness_mm unknown" in unknown["sim_message"]
+    assert math.isnan(unknown["e_n_sim"]) and not unknown["inside_ci"]
+    assert simulated == [pytest.approx(0.2e-3)]  # only the known condition ran
