@@ -282,11 +282,19 @@ def _outputs_exist(out: Path, row: dict[str, Any], figures: bool) -> bool:
 def _write_tables(out: Path, drops: pd.DataFrame) -> None:
     write_table(out / "drops.csv", drops)
     try:
-        import pyarrow  # noqa: F401
+        import pyarrow
     except ImportError:
         log.info("pyarrow not installed: drops.parquet not written")
         return
-    write_table(out / "drops.parquet", drops.astype({"error": str, "status": str}))
+    # A column of mixed cells (a sidecar field given as 1 in one recording, "Anna" in the
+    # next) has no Parquet type: such columns are written as text. Parquet is the extra
+    # format; it never costs the run (drops.csv is written).
+    mixed = {c: str for c in drops.columns
+             if drops[c].dtype == object and drops[c].dropna().map(type).nunique() > 1}
+    try:
+        write_table(out / "drops.parquet", drops.astype({"error": str, "status": str, **mixed}))
+    except (pyarrow.ArrowException, ValueError, TypeError) as exc:
+        log.warning("drops.parquet not written (drops.csv is): %s", exc)
 
 
 def _check_writable(out: Path) -> None:

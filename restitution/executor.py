@@ -74,8 +74,16 @@ def open_executor(*, jobs: int = 1, scheduler: str | None = None) -> Iterator[Ex
         workers = min(jobs, cores)
         pool = ProcessPoolExecutor(max_workers=workers, initializer=set_decode_ahead,
                                    initargs=(workers_decode_ahead(workers, cores),))
-    with pool:
+    try:
         yield pool
+    except BaseException:
+        # Ctrl-C (or an error) while tasks are queued: they are dropped, only the running
+        # ones finish (the results collected so far are kept by the caller), instead of the
+        # whole queue running on behind an interrupted command.
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        pool.shutdown(wait=True)
 
 
 def workers_decode_ahead(workers: int, cores: int) -> bool:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import operator
 import os
+import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from restitution.errors import ProcessError
@@ -105,3 +107,39 @@ def test_boolean_cells_read_back_the_same_everywhere(cell, expected):
 def test_pool_workers_decode_ahead_only_with_a_core_to_spare(workers, cores, ahead):
     # Each worker's decode-ahead thread needs a core of its own (benchmarks/process_batch.py).
     assert workers_decode_ahead(workers, cores) is ahead
+
+
+def test_a_column_of_mixed_cells_does_not_stop_the_parquet_table(tmp_path: Path) -> None:
+    # A sidecar field given as a number in one recording and as text in the next: pyarrow has
+    # no type for the column; it is written as text, and drops.csv is written regardless.
+    pytest.importorskip("pyarrow")
+    from restitution.batch import _write_tables
+
+    drops = pd.DataFrame({"video": ["a", "b"], "status": ["ok", "ok"], "error": ["", ""],
+                          "operator": [1, "Anna"], "e_n": [0.5, 0.6]})
+    _write_tables(tmp_path, drops)
+    back = pd.read_parquet(tmp_path / "drops.parquet")
+    assert back["operator"].tolist() == ["1", "Anna"] and back["e_n"].tolist() == [0.5, 0.6]
+    assert (tmp_path / "drops.csv").is_file()
+
+
+def _slow_square(x: int) -> int:
+    import time
+
+    time.sleep(0.05)
+    return x * x
+
+
+def test_an_interrupt_drops_the_queued_tasks(tmp_path: Path) -> None:
+    # Ctrl-C while collecting: the tasks not yet started are cancelled, so the command stops
+    # after the running one instead of working through the whole queue.
+    started = time.perf_counter()
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with open_executor(jobs=1) as executor:
+            for index, result in run_tasks(_slow_square, [(i,) for i in range(40)], executor=executor):
+                done.append(result)
+                if len(done) == 2:
+                    raise KeyboardInterrupt
+    assert done == [0, 1]
+    assert time.perf_counter() - started < 1.0  # 40 tasks of 0.05 s would take 2 s
