@@ -24,7 +24,7 @@ import pandas as pd
 
 from restitution.batch import condition_columns as batch_condition_columns
 from restitution.errors import CompareError
-from restitution.outputs import parse_flag, read_csv_table, write_json, write_table
+from restitution.outputs import checked_numbers, parse_flag, read_csv_table, write_json, write_table
 from restitution.stats import condition_groups, no_good_drops
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
@@ -102,6 +102,7 @@ def read_run_tables(run_dir: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     """
     run_dir = Path(run_dir)
     drops = _read_table(run_dir / "drops.csv", REQUIRED_DROP_COLUMNS, "wetimpact process")
+    drops = checked_numbers(drops, run_dir / "drops.csv", CompareError)
     if not (drops["status"].astype(str) == "ok").any():
         raise CompareError(f"{run_dir / 'drops.csv'}: {no_good_drops(drops)}; nothing to compare")
     stats = _read_table(run_dir / "stats.csv", REQUIRED_STATS_COLUMNS, "wetimpact stats")

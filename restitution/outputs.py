@@ -111,6 +111,53 @@ def read_csv_table(path: Path, error: type[Exception]) -> pd.DataFrame:
         raise error(f"{path}: not a readable CSV table ({exc})") from exc
 
 
+#: drops.csv columns that hold numbers (results in lab units and the physical condition
+#: fields): a hand-edited cell that is not a number is reported by :func:`checked_numbers`.
+NUMERIC_DROP_COLUMNS = (
+    "e_n", "e_n_err", "e_n_err_fit", "e_n_err_window", "v_impact_m_s", "v_impact_err_m_s",
+    "v_rebound_m_s", "v_rebound_err_m_s", "t_impact_ms", "t_rupture_ms", "rupture_height_mm",
+    "mm_per_px", "fps", "layer_thickness_mm", "viscosity_mPas", "surface_tension_mN_m",
+    "liquid_density_kg_m3", "granule_diameter_mm", "granule_density_kg_m3",
+)
+#: Result columns a drops.csv of an older version (or edited by hand) may lack: read as NaN.
+OPTIONAL_DROP_COLUMNS = ("e_n_err", "rupture_height_mm")
+
+
+def checked_numbers(drops: pd.DataFrame, path: Path, error: type[Exception]) -> pd.DataFrame:
+    """drops.csv with its numeric columns as numbers, the optional ones added as NaN.
+
+    Parameters
+    ----------
+    drops : pandas.DataFrame
+        As read from ``path``.
+    path : Path
+        The file, for the message.
+    error : type of Exception
+        Raised for a cell that is not a number (empty cells and "nan" are missing values).
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    drops = drops.copy()
+    for column in NUMERIC_DROP_COLUMNS:
+        if column not in drops.columns:
+            continue
+        numbers = pd.to_numeric(drops[column], errors="coerce")
+        text = drops[column].astype(str).str.strip()
+        bad = drops[column].notna() & numbers.isna() & ~text.str.lower().isin(["", "nan"])
+        if bad.any():
+            first = bad.idxmax()
+            who = f" (video {drops.at[first, 'video']})" if "video" in drops.columns else ""
+            raise error(f"{path}: column {column}: {drops.at[first, column]!r} in row {first + 2}{who} "
+                        f"is not a number ({int(bad.sum())} such cell{'s' if bad.sum() > 1 else ''})")
+        drops[column] = numbers
+    for column in OPTIONAL_DROP_COLUMNS:
+        if column not in drops.columns:
+            drops[column] = math.nan
+    return drops
+
+
 #: How a true cell of a results table reads back: pandas writes True / 1.0, a user may type
 #: yes / 1 (compared lower-case, stripped).
 _TRUE_CELLS = frozenset({"true", "1", "1.0", "yes"})

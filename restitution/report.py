@@ -27,7 +27,6 @@ import base64
 import datetime as _dt
 import html
 import json
-import math
 import platform
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -349,7 +348,15 @@ def _drop_line(row: dict | None) -> str:
         return f" &mdash; {html.escape(str(row.get('status')))}: {html.escape(str(row.get('error', '')))}"
     if parse_flag(row.get("stuck")):
         return " &mdash; stuck (e_n = 0)"
-    return f" &mdash; e_n = {float(row['e_n']):.4f} ± {float(row.get('e_n_err', math.nan)):.4f}"
+    return f" &mdash; e_n = {_number(row.get('e_n'))} ± {_number(row.get('e_n_err'))}"
+
+
+def _number(value: object) -> str:
+    """A drops.csv cell as a 4-decimal number, or as it stands (edited by hand, missing)."""
+    try:
+        return f"{float(value):.4f}"  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return html.escape(str(value))
 
 
 def _settings_body(inputs: ReportInputs) -> str:

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from restitution.errors import StatsError
-from restitution.outputs import parse_flag
+from restitution.outputs import checked_numbers, parse_flag
 
 #: normal quantile of a two-sided 95 % interval
 Z_95 = 1.959963984540054
@@ -244,6 +244,7 @@ def read_drops(run_dir: Path) -> pd.DataFrame:
     missing = [c for c in REQUIRED_DROP_COLUMNS if c not in drops.columns]
     if missing:
         raise StatsError(f"{path} lacks the columns {missing}: is it a drops table of `wetimpact process`?")
+    drops = checked_numbers(drops, path, StatsError)
     drops["stuck"] = drops["stuck"].map(parse_flag).astype(bool)
     if not (drops["status"].astype(str) == "ok").any():
         raise StatsError(f"{path}: {no_good_drops(drops)}; nothing to summarise")

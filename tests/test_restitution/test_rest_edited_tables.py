@@ -1,0 +1,56 @@
+"""A drops.csv edited by hand: stats, compare and report name the file, the column and the cell.
+
+Researchers fix or annotate result tables in a spreadsheet; a text cell where a number belongs
+must be one clear line, never an "unexpected" error, and a missing optional column is read as
+empty.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+from cmp_helpers import make_results_folder
+
+from restitution.cli import main
+
+
+@pytest.fixture
+def results(tmp_path: Path) -> Path:
+    return make_results_folder(tmp_path / "results")
+
+
+@pytest.mark.parametrize(("column", "cell"), [("e_n_err", "?"), ("v_impact_m_s", "fast"),
+                                              ("layer_thickness_mm", "0.2mm")])
+@pytest.mark.parametrize("command", ["stats", "compare"])
+def test_a_text_cell_is_named(results: Path, command: str, column: str, cell: str) -> None:
+    drops = pd.read_csv(results / "drops.csv")
+    drops[column] = drops[column].astype(object)
+    drops.loc[1, column] = cell
+    drops.to_csv(results / "drops.csv", index=False)
+    result = CliRunner().invoke(main, [command, str(results), "--no-figures"] if command == "compare"
+                                else [command, str(results)])
+    assert result.exit_code == 1, result.output
+    line = [x for x in result.output.splitlines() if x.startswith("Error:")][0]
+    assert "drops.csv" in line and f"column {column}" in line and repr(cell) in line and "thin_02" in line
+    assert "unexpected" not in result.output and "Traceback" not in result.output
+
+
+def test_a_missing_optional_column_is_read_as_empty(results: Path) -> None:
+    drops = pd.read_csv(results / "drops.csv")
+    assert "rupture_height_mm" not in drops.columns  # an older or trimmed drops table
+    result = CliRunner().invoke(main, ["stats", str(results)])
+    assert result.exit_code == 0, result.output
+    assert pd.read_csv(results / "stats.csv")["rupture_height_mean_mm"].isna().all()
+
+
+def test_the_report_shows_an_edited_cell_as_it_stands(results: Path) -> None:
+    drops = pd.read_csv(results / "drops.csv")
+    drops["e_n_err"] = drops["e_n_err"].astype(object)
+    drops.loc[0, "e_n_err"] = "?"
+    drops.to_csv(results / "drops.csv", index=False)
+    result = CliRunner().invoke(main, ["report", str(results)])
+    assert result.exit_code == 0, result.output
+    assert "± ?" in (results / "report.html").read_text()
