@@ -203,6 +203,10 @@ def fit_flight(
         if new_used.sum() < settings.min_frames or np.array_equal(new_used, used):
             break
         used = new_used
+    else:  # six rounds without settling: the fit returned is the one of the final mask
+        a_w = np.vstack([design[used] / sigma, prior_row])
+        params, *_ = np.linalg.lstsq(a_w, np.concatenate([x_m[used] / sigma, prior_target]), rcond=None)
+        resid = x_m - design @ params
     if used.sum() < settings.min_frames:
         raise FitError(f"only {int(used.sum())} frames left after outlier rejection")
     a_w = np.vstack([design[used] / sigma, prior_row])
