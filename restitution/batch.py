@@ -170,6 +170,11 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
     start = time.perf_counter()
     out = Path(out_dir)
     row: dict[str, Any] = {"video": video, "path": str(path), "status": "error", "error": ""}
+    # Outputs of an earlier run of this recording: a failure now must not leave them behind
+    # (the report would show the old figures beside the error).
+    drops_dir = out / "figures" / "drops"
+    for stale in (out / "tracks" / f"{video}.csv", drops_dir / f"{video}_vx.png", drops_dir / f"{video}_overlay.png"):
+        stale.unlink(missing_ok=True)
     try:
         overrides = {"granule_diameter_mm": settings.granule_diameter_mm} if settings.granule_diameter_mm else None
         with open_recording(Path(path), fps=settings.fps, mm_per_px=settings.mm_per_px, overrides=overrides) as rec:
@@ -197,8 +202,8 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
                 from restitution.plots import save_overlay, save_velocity_curve
 
                 figures = [
-                    save_velocity_curve(kin, fit, out / "figures" / "drops" / f"{video}_vx.png", title=video),
-                    save_overlay(rec.frames, track, meta, fit, out / "figures" / "drops" / f"{video}_overlay.png"),
+                    save_velocity_curve(kin, fit, drops_dir / f"{video}_vx.png", title=video),
+                    save_overlay(rec.frames, track, meta, fit, drops_dir / f"{video}_overlay.png"),
                 ]
                 row["figure_files"] = ";".join(str(p.relative_to(out)) for p in figures)
     except Exception as exc:  # one bad recording must become an error row, never end the batch

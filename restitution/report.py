@@ -132,10 +132,10 @@ def collect_report_inputs(run_dir: str | Path) -> ReportInputs:
             continue
         parts = path.relative_to(figures_dir).parts
         video = next((v for v in videos if any(_names_drop(part, v) for part in parts)), None)
-        if video is None:
-            stats_figures.append(path)
-        else:
+        if video is not None:
             drop_figures.setdefault(video, []).append(path)
+        elif parts[0] != "drops":  # figures/drops/ of a recording no longer in drops.csv: stale
+            stats_figures.append(path)
     if not tables and not compare_figures and not stats_figures and not drop_figures:
         raise ReportError(
             f"{run_dir}: no drops.csv, stats.csv, compare.csv or figures/*.png found; "

@@ -154,6 +154,10 @@ def _write_figures(run_dir: Path, table: pd.DataFrame, drops: pd.DataFrame,
     from restitution.outputs import write_table
 
     figures_dir = run_dir / "figures"
+    # An earlier compare's figures (liquids or drops no longer in the run) would otherwise
+    # stay beside the new ones and end up in the report.
+    for stale in [*figures_dir.glob("compare_*.png"), *(figures_dir / "compare_drops").glob("*.png")]:
+        stale.unlink(missing_ok=True)
     n_curves = max(1, len(table[[c for c in CURVE_GROUP_COLUMNS if c in table]].drop_duplicates()))
     with _bar(n_curves * curve_points, "simulate curves", progress) as bar:
         sweeps = layer_sweeps(table, settings, n_points=curve_points, progress=bar.update)

@@ -54,3 +54,30 @@ def test_the_report_shows_an_edited_cell_as_it_stands(results: Path) -> None:
     result = CliRunner().invoke(main, ["report", str(results)])
     assert result.exit_code == 0, result.output
     assert "± ?" in (results / "report.html").read_text()
+
+
+def test_the_report_leaves_out_figures_of_recordings_no_longer_in_the_run(results: Path) -> None:
+    from cmp_helpers import save_line_figure
+
+    save_line_figure(results / "figures" / "drops" / "gone_01_vx.png")  # a recording of an earlier run
+    result = CliRunner().invoke(main, ["report", str(results)])
+    assert result.exit_code == 0, result.output
+    page = (results / "report.html").read_text()
+    assert "gone_01" not in page and "thin_01" in page
+
+
+def test_a_recording_that_now_fails_leaves_no_outputs_of_its_earlier_run(tmp_path: Path) -> None:
+    from restitution.batch import ProcessSettings, process_one
+
+    out = tmp_path / "out"
+    for stale in ("tracks/drop_7.csv", "figures/drops/drop_7_vx.png", "figures/drops/drop_7_overlay.png",
+                  "figures/drops/drop_7_b_vx.png"):
+        (out / stale).parent.mkdir(parents=True, exist_ok=True)
+        (out / stale).write_text("old")
+    broken = tmp_path / "drop_7.avi"
+    broken.write_bytes(b"RIFF\x00\x00\x00\x00AVI not a video")
+    row = process_one(str(broken), "drop_7", str(out), ProcessSettings())
+    assert row["status"] == "error" and "drop_7.avi" in row["error"]
+    assert not (out / "tracks" / "drop_7.csv").exists()
+    assert not list((out / "figures" / "drops").glob("drop_7_vx.png"))
+    assert (out / "figures" / "drops" / "drop_7_b_vx.png").exists()  # another recording's
