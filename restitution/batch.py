@@ -363,7 +363,10 @@ def process_recordings(
         raise ProcessError(f"no recordings found in {', '.join(map(str, paths))}")
     names = video_names(recordings)
     settings_dict = settings.as_dict()
-    keys = [input_key(p, settings_dict) for p in recordings]
+    # Figures change no result: a recording is redone for them only when they are asked for
+    # and missing (_outputs_exist), not whenever the setting differs.
+    result_settings = {k: v for k, v in settings_dict.items() if k != "figures"}
+    keys = [input_key(p, result_settings) for p in recordings]
     rows: list[dict[str, Any] | None] = [load_cached_row(out, n, k) for n, k in zip(names, keys)]
     rows = [r if r is not None and _outputs_exist(out, r, settings.figures) else None for r in rows]
     todo = [i for i, r in enumerate(rows) if r is None]

@@ -290,7 +290,7 @@ def write_stats(run_dir: Path, *, group_by: Sequence[str] | None = None, figures
     unknown = [c for c in group_by or () if c not in drops.columns]
     if unknown:
         raise StatsError(f"cannot group by {', '.join(unknown)}: no such column in {run_dir / 'drops.csv'}")
-    keys = list(group_by) if group_by else condition_columns(drops)
+    keys = list(dict.fromkeys(group_by)) if group_by else condition_columns(drops)  # once each
     table = per_condition(drops, keys)
     files = [write_table(run_dir / "stats.csv", table)]
     if figures:

@@ -36,6 +36,12 @@ def stats(run_dir: Path, group_by: tuple[str, ...], no_figures: bool) -> None:
         raise click.ClickException(str(exc)) from exc
     keys = run.group_by
     n_conditions, n_drops = len(run.stats), len(run.drops)
+    for key in keys:
+        # a per-drop note in the sidecars (date, operator, comment) makes every drop a condition
+        values = run.drops[key].dropna()
+        if len(values) >= 3 and values.nunique() == len(values):
+            click.echo(f"warning: {key} differs for every drop, so each drop is a condition of its "
+                       "own; choose the grouping fields with --by", err=True)
     click.echo(f"{n_conditions} condition{'s' if n_conditions != 1 else ''} from {n_drops} "
                f"drop{'s' if n_drops != 1 else ''} "
                f"(grouped by {', '.join(keys) or 'nothing'})")

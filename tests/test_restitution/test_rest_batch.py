@@ -71,6 +71,9 @@ def test_process_writes_rows_errors_and_skips_unchanged(recordings: Path, tmp_pa
 
     again = runner.invoke(main, ["process", str(recordings), "--out", str(out), "--no-progress"])
     assert "1 processed, 3 unchanged and skipped" in again.output
+    # figures off changes no result: nothing is redone for it
+    bare = runner.invoke(main, ["process", str(recordings), "--out", str(out), "--no-progress", "--no-figures"])
+    assert "1 processed, 3 unchanged and skipped" in bare.output
     rerun = pd.read_csv(out / "drops.csv").set_index("video")
     assert rerun.loc[list(DROPS), "e_n"].equals(drops.loc[list(DROPS), "e_n"])
     changed = runner.invoke(main, ["process", str(recordings), "--out", str(out), "--no-progress", "--fps", "4000"])

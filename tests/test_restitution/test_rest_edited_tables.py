@@ -81,3 +81,13 @@ def test_a_recording_that_now_fails_leaves_no_outputs_of_its_earlier_run(tmp_pat
     assert not (out / "tracks" / "drop_7.csv").exists()
     assert not list((out / "figures" / "drops").glob("drop_7_vx.png"))
     assert (out / "figures" / "drops" / "drop_7_b_vx.png").exists()  # another recording's
+
+
+def test_a_field_that_differs_for_every_drop_is_warned_about(results: Path) -> None:
+    drops = pd.read_csv(results / "drops.csv").assign(operator=["Anna", "Ben", "Cem"])
+    drops.to_csv(results / "drops.csv", index=False)
+    result = CliRunner().invoke(main, ["stats", str(results), "--by", "layer_thickness_mm",
+                                       "--by", "operator", "--by", "layer_thickness_mm"])
+    assert result.exit_code == 0, result.output
+    assert "warning: operator differs for every drop" in result.output
+    assert list(pd.read_csv(results / "stats.csv").columns[:2]) == ["layer_thickness_mm", "operator"]
