@@ -107,6 +107,11 @@ def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
     if fmt == "avi" and camera.bit_depth != 8:
         raise click.BadParameter("an MJPEG AVI holds 8-bit frames: use --format tiff or mraw "
                                  "with --bit-depth 12", param_hint="--bit-depth")
+    earlier = sorted(out_dir.glob("drop_[0-9]*")) if out_dir.is_dir() else []
+    if earlier:
+        raise click.ClickException(
+            f"{out_dir} already holds rendered drops ({earlier[0].name}, ...): render into an empty "
+            "folder or remove them first (`process` would mix the two batches)")
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -121,6 +126,7 @@ def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
     import pandas as pd
 
     truth = pd.read_csv(out_dir / "batch.truth.csv")
-    click.echo(f"{len(paths)} recordings in {out_dir}: true e_n {truth['e_n'].mean():.3f} "
+    click.echo(f"{len(paths)} recording{'s' if len(paths) != 1 else ''} in {out_dir}: "
+               f"true e_n {truth['e_n'].mean():.3f} "
                f"+- {truth['e_n'].std(ddof=1) if len(truth) > 1 else 0.0:.3f}, "
                f"{int(truth['stuck'].sum())} stuck (ground truth: {out_dir / 'batch.truth.csv'})")

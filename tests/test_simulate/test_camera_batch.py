@@ -82,7 +82,9 @@ def test_render_command_writes_a_batch_and_rejects_bad_options(tmp_path: Path) -
     assert "true e_n 0.7" in result.output
     bad = runner.invoke(main, ["render", "--out", str(out), "--viscosity-mpas", "-1"])
     assert bad.exit_code == 2 and "--viscosity-mpas" in bad.output
-    too_fast = runner.invoke(main, ["render", "--out", str(out), "--velocity", "4.5",
+    again = runner.invoke(main, ["render", "--out", str(out), "--drops", "1", "--no-progress"])
+    assert again.exit_code == 1 and "already holds rendered drops (drop_000" in again.output
+    too_fast = runner.invoke(main, ["render", "--out", str(tmp_path / "fast"), "--velocity", "4.5",
                                     "--drops", "1", "--no-progress"])
     assert too_fast.exit_code == 1 and "approach frames" in too_fast.output
     assert too_fast.exception is None or isinstance(too_fast.exception, SystemExit)
