@@ -4,7 +4,8 @@ Drops are grouped by their condition fields (every drops.csv column that is not 
 column: layer_thickness_mm, viscosity_mPas, ...). Only rows with ``status == "ok"`` enter
 the statistics; stuck drops count with ``e_n = 0`` (the paper's convention: a stuck granule
 has zero restitution). The 95 % confidence interval of the mean is a percentile bootstrap,
-because measured e_n is bounded and skewed near sticking; the sticking fraction gets a
+because measured e_n is bounded and skewed near sticking, from 10 drops on; for fewer, where
+a bootstrap is little more than the drops' range, Student's t; the sticking fraction gets a
 Wilson score interval, which stays inside [0, 1] for 0 or n stuck drops.
 """
 
@@ -57,6 +58,40 @@ def bootstrap_mean_ci(values: np.ndarray, *, n_resamples: int = N_BOOTSTRAP, see
     return float(low), float(high)
 
 
+#: below this many drops the CI of the mean is Student's t, not the percentile bootstrap
+SMALL_SAMPLE = 10
+
+
+def mean_ci(values: np.ndarray) -> tuple[float, float]:
+    """95 % confidence interval of the mean of one condition's e_n.
+
+    Student's t interval below :data:`SMALL_SAMPLE` values: the percentile bootstrap of a
+    handful of drops is about their range (3 drops: exactly min..max, which holds the mean of
+    a symmetric spread 75 % of the time). From :data:`SMALL_SAMPLE` on, the percentile
+    bootstrap (:func:`bootstrap_mean_ci`), which does not assume a normal spread.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n,)
+        Sample (NaN-free).
+
+    Returns
+    -------
+    (float, float)
+        Lower and upper bound; NaN for fewer than two values.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.size < 2:
+        return float("nan"), float("nan")
+    if values.size >= SMALL_SAMPLE:
+        return bootstrap_mean_ci(values)
+    from scipy.stats import t
+
+    half = float(t.ppf(0.975, values.size - 1)) * float(values.std(ddof=1)) / np.sqrt(values.size)
+    mean = float(values.mean())
+    return mean - half, mean + half
+
+
 def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion.
 
@@ -102,7 +137,7 @@ def _summary(group: pd.DataFrame) -> dict[str, object]:
     e_n = e_n[np.isfinite(e_n)]
     stuck = ok["stuck"].astype(bool).to_numpy()
     n_ok, n_stuck = len(ok), int(stuck.sum())
-    ci = bootstrap_mean_ci(e_n)
+    ci = mean_ci(e_n)
     stuck_ci = wilson_interval(n_stuck, n_ok)
     outliers = ok["video"].to_numpy()[np.isfinite(ok["e_n"].to_numpy(dtype=float))][outlier_mask(e_n)]
     quart = np.percentile(e_n, [25, 50, 75]) if e_n.size else [np.nan] * 3
@@ -172,7 +207,7 @@ def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.D
         One row per condition: the condition fields, ``condition_label`` (the ``condition``
         field, or the fields that differ between conditions), ``n``, ``n_ok``,
         ``n_failed``, ``n_stuck``, ``e_n_mean``, ``e_n_std``, ``e_n_median``, ``e_n_q25``,
-        ``e_n_q75``, ``e_n_ci_low``, ``e_n_ci_high`` (bootstrap 95 % CI of the mean),
+        ``e_n_q75``, ``e_n_ci_low``, ``e_n_ci_high`` (95 % CI of the mean, :func:`mean_ci`),
         ``e_n_err_median`` (median per-drop uncertainty), ``stuck_fraction``,
         ``stuck_ci_low``, ``stuck_ci_high`` (Wilson 95 %), ``v_impact_mean_m_s``,
         ``v_impact_std_m_s``, ``rupture_height_mean_mm``, ``n_outliers``, ``outliers``

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from restitution.stats import bootstrap_mean_ci, outlier_mask, per_condition, wilson_interval
+from restitution.stats import SMALL_SAMPLE, bootstrap_mean_ci, mean_ci, outlier_mask, per_condition, wilson_interval
 
 
 def test_wilson_interval_matches_the_closed_form() -> None:
@@ -28,6 +28,20 @@ def test_bootstrap_ci_covers_the_true_mean_at_about_95_percent() -> None:
     # 200 trials of a 95 % interval: binomial sd 1.5 %; the percentile bootstrap is known to
     # undercover slightly at n = 50, so accept 90-99 %
     assert 0.90 <= hits / trials <= 0.99
+
+
+def test_the_ci_of_a_few_drops_covers_the_true_mean_at_about_95_percent() -> None:
+    # 3 drops (the sample data): the bootstrap would give their range (75 % coverage); the
+    # t interval holds 95 %. 2000 trials: binomial sd 0.5 %; accept 93-97 %.
+    rng = np.random.default_rng(4)
+    hits, trials = 0, 2000
+    for _ in range(trials):
+        low, high = mean_ci(rng.normal(0.5, 0.02, size=3))
+        hits += low <= 0.5 <= high
+    assert 0.93 <= hits / trials <= 0.97
+    sample = rng.beta(5, 5, size=SMALL_SAMPLE)
+    assert mean_ci(sample) == bootstrap_mean_ci(sample)  # from SMALL_SAMPLE on: the bootstrap
+    assert mean_ci(np.zeros(3)) == (0.0, 0.0)  # a condition where every drop stuck
 
 
 def test_outliers_are_flagged_by_tukey_fences() -> None:
