@@ -77,10 +77,14 @@ class DropSpec:
                 f"DropSpec.layer_thickness_m = {self.layer_thickness_m!r}: must be >= 0")
         if not (math.isfinite(self.v_impact_m_s) and self.v_impact_m_s > 0):
             raise ValueError(f"DropSpec.v_impact_m_s = {self.v_impact_m_s!r}: must be > 0")
-        for name in ("surface_tension_n_m", "liquid_density_kg_m3", "viscosity_pa_s"):
+        for name in ("liquid_density_kg_m3", "viscosity_pa_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"DropSpec.{name} = {value!r}: must be > 0")
+        # zero surface tension is a valid model (ImpactParams allows it): no capillary bridge
+        # force, and no pinch-off law for the drawn neck
+        if not (math.isfinite(self.surface_tension_n_m) and self.surface_tension_n_m >= 0):
+            raise ValueError(f"DropSpec.surface_tension_n_m = {self.surface_tension_n_m!r}: must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -175,9 +179,10 @@ class _Composer:
         return np.minimum(inviscid, viscous)
 
     def drawn_neck_radius_px(self, t_sim: np.ndarray) -> np.ndarray:
-        """Radius (px) of the neck as drawn: the simulator's, bounded by the pinch-off laws."""
+        """Radius (px) of the neck as drawn: the simulator's, bounded by the pinch-off laws
+        (not without surface tension: they describe a capillary thread)."""
         neck = self.timeline.neck_radius_m(t_sim) / self.camera.m_per_px
-        if self.camera.pinch_off and math.isfinite(self.t_rupture):
+        if self.camera.pinch_off and math.isfinite(self.t_rupture) and self.spec.surface_tension_n_m > 0:
             neck = np.minimum(neck, self.pinch_radius_m(self.t_rupture - t_sim)
                               / self.camera.m_per_px)
         return neck

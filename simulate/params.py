@@ -306,6 +306,9 @@ class ImpactParams:
         for name, cls in groups.items():
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"parameter `{name}` must be a {cls.__name__}")
+        if isinstance(self.disabled_forces, str):  # frozenset("drag") is its letters
+            raise ValueError(f"parameter `disabled_forces` must be a collection of force names, "
+                             f"got the string {self.disabled_forces!r} (write {{{self.disabled_forces!r}}})")
         disabled = frozenset(self.disabled_forces)
         unknown = disabled - set(FORCE_NAMES)
         if unknown:

@@ -102,7 +102,7 @@ SEGMENTS: dict[str, SegmentSpec] = {s.name: s for s in (
                  ("no_escape", "stuck"), ("immersed", "penetration_below_cutoff"))),
     SegmentSpec("contact", "contact",
                 ("gravity", "buoyancy", "drag", "contact_elastic", "contact_damping"),
-                (("release", "emergence_below_cutoff"),)),
+                (("release", "emergence_below_cutoff"), ("settled", "stuck"))),
     SegmentSpec("emergence_below_cutoff", "emergence", _FILM,
                 (("surface", "bridge"), ("cutoff", "emergence_lubricated"), ("rest", "stuck"),
                  ("apex", "stuck"), ("no_escape", "stuck"),
@@ -119,7 +119,7 @@ SEGMENTS: dict[str, SegmentSpec] = {s.name: s for s in (
                 (("rupture", "rebound"), ("apex", "stuck"))),
     # dry wall: contact and the free flight back to x = 0
     SegmentSpec("dry_contact", "contact", ("gravity", "contact_elastic", "contact_damping"),
-                (("release", "dry_flight"),)),
+                (("release", "dry_flight"), ("settled", "stuck"))),
     SegmentSpec("dry_flight", "emergence", ("gravity",),
                 (("surface", "rebound"), ("apex", "stuck"))),
 )}
@@ -348,6 +348,21 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
                                 y_level=-h_s))
         elif name == "rest":
             events.append(Event(name, lambda y, v: abs(v) - v_rest, -1))
+        elif name == "settled":
+            # at rest pressed on the wall: slow, and the overlap within twice the static one
+            # under gravity, (m g / k)^(2/3); at the turning point of a real bounce the overlap
+            # is far larger (micrometres against nanometres), and without gravity nothing holds
+            # a granule on the wall
+            weight = setup.mass_kg * setup.params.gravity_m_s2 if setup.enabled("gravity") else 0.0
+            two_static = 2.0 * (max(weight, 0.0) / setup.stiffness_n_m1_5) ** (2.0 / 3.0)
+
+            def settled(y: float, v: float, v_rest: float = v_rest, two_static: float = two_static) -> float:
+                # max(|v| - v_rest, y - two_static) without builtin calls: this runs every step
+                slow = (v if v >= 0.0 else -v) - v_rest
+                pressed = y - two_static
+                return slow if slow > pressed else pressed
+
+            events.append(Event(name, settled, -1))
         elif name == "rupture":
             s_rup = setup.rupture_height_m
             events.append(Event(name, lambda y, v: y + s_rup, -1, smooth=True,

@@ -116,3 +116,13 @@ def test_a_simple_edge_fit_finds_the_true_centre_within_a_tenth_of_a_pixel(wet) 
     # 0.1 px: the accuracy the tracker is asked for; the camera must not be the limit
     print("max |error| row, col (px):", errors.max(axis=0))
     assert errors.max() < 0.1
+
+
+def test_a_liquid_without_surface_tension_renders() -> None:
+    # gamma = 0 is a valid model (no capillary force); the drawn neck then follows the
+    # simulator alone (the pinch-off laws describe a capillary thread)
+    params = ImpactParams.paper_default().replace(surface_tension_n_m=0.0)
+    drop = render_drop(params, CameraSettings(), seed=0)
+    assert drop.summary["e_n"] == pytest.approx(simulate_impact(params).e_n, abs=1e-12)
+    necks = drop.truth["neck_px"].to_numpy()
+    assert np.isfinite(necks).any() and np.nanmin(necks) > 0

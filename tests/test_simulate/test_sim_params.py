@@ -27,6 +27,7 @@ from simulate.params import Contact, Granule, ImpactParams, Layer, Liquid, Numer
     (Numerics, {"max_steps": 2.5}, "numerics.max_steps"),
     (ImpactParams, {"impact_velocity_m_s": 0.0}, "impact_velocity_m_s"),
     (ImpactParams, {"disabled_forces": frozenset({"magnetism"})}, "disabled_forces"),
+    (ImpactParams, {"disabled_forces": "drag"}, "disabled_forces"),  # not read as its letters
 ])
 def test_invalid_value_names_parameter(factory: type, kwargs: dict, name: str) -> None:
     with pytest.raises(ValueError, match=f"`{name}`"):

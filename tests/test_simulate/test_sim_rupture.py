@@ -121,3 +121,15 @@ def test_a_rupture_grazed_at_the_apex_is_not_missed():
     for fraction in (0.95, 0.99):
         r = simulate_impact(ImpactParams.paper_default().replace(rupture_height_m=fraction * _apex_height_m(free)))
         assert not r.stuck, fraction
+
+
+@pytest.mark.parametrize("changes", [
+    dict(layer_thickness_m=0.0, impact_velocity_m_s=1e-4),  # gravity holds it: no rebound to speak of
+    dict(layer_thickness_m=0.0, contact_damping_alpha=5.0, contact_end_rule="zero_overlap"),  # overdamped
+    dict(layer_thickness_m=200e-6, contact_damping_alpha=9.99, contact_end_rule="zero_overlap"),
+])
+def test_a_granule_that_comes_to_rest_on_the_wall_is_stuck_not_a_failure(changes):
+    # It used to creep in the contact segment until the step limit (status -1, 0.1 s of CPU).
+    r = simulate_impact(ImpactParams.paper_default().replace(**changes))
+    assert r.stuck and r.status == 1 and "settled" in r.message
+    assert abs(r.energy_residual_j) <= 1e-6 * 0.5 * r.setup.mass_kg * r.params.impact_velocity_m_s ** 2 + 1e-18
