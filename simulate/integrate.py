@@ -73,7 +73,7 @@ def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
         if spec.name == "dry_flight" and y <= 0.0:
             return records, "rebound", ""  # zero-overlap release: already back at x = 0
         scale = setup.length_scale_m(spec)
-        events = exit_events(setup, spec)
+        events = exit_events(setup, spec, abs(v))
         if any(ev.name == "no_escape" and ev.func(y, v) < 0.0 for ev in events):
             # sticking is already certain at the start of this segment
             records.append(SegmentRecord(spec, origin, SegmentRun(

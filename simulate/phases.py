@@ -311,8 +311,11 @@ def _no_escape_event(setup: ImpactSetup, segment: SegmentSpec) -> Event:
     return Event("no_escape", on_the_way_up, -1)
 
 
-def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
+def exit_events(setup: ImpactSetup, segment: SegmentSpec, speed_m_s: float = math.inf) -> list[Event]:
     """The segment's exit events as :class:`simulate.stepper.Event` in local coordinates.
+
+    ``speed_m_s``, the speed the segment starts with, leaves out the contact's ``settled``
+    event where the granule is certain to leave the wall (it would cost every step).
 
     ``smooth`` events (cut-off gap, wall contact, bridge attraction limit, rupture, the
     return to x = 0 of a dry impact) lie where the segment's own right-hand side is
@@ -355,6 +358,11 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec) -> list[Event]:
             # a granule on the wall
             weight = setup.mass_kg * setup.params.gravity_m_s2 if setup.enabled("gravity") else 0.0
             two_static = 2.0 * (max(weight, 0.0) / setup.stiffness_n_m1_5) ** (2.0 / 3.0)
+            overdamped = rule == "zero_overlap" and setup.damping_alpha >= math.sqrt(5.0)
+            if not overdamped and speed_m_s * speed_m_s > 100.0 * setup.params.gravity_m_s2 * two_static:
+                # an underdamped contact hit this fast rebounds from far beyond the static
+                # overlap (kinetic energy > 50 m g x the static overlap): it cannot settle
+                continue
 
             def settled(y: float, v: float, v_rest: float = v_rest, two_static: float = two_static) -> float:
                 # max(|v| - v_rest, y - two_static) without builtin calls: this runs every step
