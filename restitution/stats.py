@@ -81,9 +81,7 @@ def mean_ci(values: np.ndarray) -> tuple[float, float]:
         Lower and upper bound; NaN for fewer than two values.
     """
     values = np.asarray(values, dtype=float)
-    if values.size < 2:
-        return float("nan"), float("nan")
-    if values.size >= SMALL_SAMPLE:
+    if values.size >= SMALL_SAMPLE or values.size < 2:  # (NaN for fewer than two)
         return bootstrap_mean_ci(values)
     from scipy.stats import t
 
