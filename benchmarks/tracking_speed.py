@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "test_
 from trk_scenes import CAMERA, rendered  # noqa: E402
 
 from simulate.camera import write_drop  # noqa: E402
-from tracking.io import Recording, _opencv, open_recording  # noqa: E402
+from tracking.io import Recording, open_recording, set_decode_ahead  # noqa: E402
 from tracking.track import TrackSettings, track_recording  # noqa: E402
 
 REPEATS = 15
@@ -112,14 +112,11 @@ def main() -> None:
 
                     def make(path=path):
                         return open_recording(path, fps=CAMERA.fps)
-                gap, prefetch = _opencv.READ_AHEAD_MIN_GAP_S, _opencv.VideoSource.prefetch
-                if label == NO_AHEAD:  # neither on the consumer's pace nor on the tracker's hint
-                    _opencv.READ_AHEAD_MIN_GAP_S = float("inf")
-                    _opencv.VideoSource.prefetch = lambda source, start: None
+                set_decode_ahead(label != NO_AHEAD)
                 try:
                     t_dec, t_trk, n_track, n_dec = _median_times(make, settings)
                 finally:
-                    _opencv.READ_AHEAD_MIN_GAP_S, _opencv.VideoSource.prefetch = gap, prefetch
+                    set_decode_ahead(True)
                 n = len(drop.frames)
                 rows.append({
                     "reader": fmt, "run": label, "frames": n, "frames_tracked": n_track,

@@ -123,7 +123,7 @@ def ci_summary(table: pd.DataFrame) -> str:
     """How many simulated e_n lie inside the measured 95 % CI, counting only conditions that
     have a CI (a condition with fewer than two good drops has none, so it is not a miss)."""
     has_ci = np.isfinite(table["e_n_ci_low"].astype(float)) & np.isfinite(table["e_n_ci_high"].astype(float))
-    inside = table["inside_ci"].astype(str).str.lower().eq("true") & has_ci
+    inside = table["inside_ci"].map(parse_flag).astype(bool) & has_ci
     text = f"{int(inside.sum())} of {int(has_ci.sum())} conditions"
     if not has_ci.all():
         text += f"; {int((~has_ci).sum())} with fewer than two good drops have no CI"

@@ -210,6 +210,9 @@ def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], 
     ModelFit
     """
     names = validate_fit_names(names)
+    if "layer_thickness_mm" in measured:
+        # a condition without a film thickness cannot be simulated (compare leaves it out too)
+        measured = measured[measured["layer_thickness_mm"].notna()]
     if measured.empty:
         raise CompareError("no measured condition to fit")
     if "rupture_constant" in names and base.rupture.rule != "film_withdrawal":

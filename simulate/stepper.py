@@ -480,6 +480,12 @@ def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float
     """Earliest event crossed in the step: (index, σ in (0, 1], g at the step start, the
     step's dense-output coefficients of y and v).
 
+    A smooth position event both of whose step ends lie on one side counts as crossed when
+    the motion reverses in the step and the extremum of y lies on the other side. Only steps
+    in which some event is seen crossing at the ends come here: every segment with position
+    events that a reversal could graze has an apex or reversal event (v = 0), so such a step
+    always does.
+
     Updates ``g_old`` to the values at the step end.
     """
     best: tuple[int, float, float] | None = None

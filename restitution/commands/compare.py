@@ -88,7 +88,6 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
         extra: dict[str, object] = {"params_file": str(params_file) if params_file else None}
         if names:
             measured, columns = measured_conditions(drops, stats)
-            measured = measured[measured["layer_thickness_mm"].notna()]  # cannot be simulated
             fit, fit_path = _fit(measured, columns, settings, names,
                                  fit_out or run_dir / "fitted_params.json", progress)
             settings = CompareSettings(fit.params, settings.use_measured_rupture)

@@ -159,3 +159,14 @@ def test_a_condition_without_a_confidence_interval_still_fits() -> None:
     fit = fit_model(measured, base, ["cutoff_gap"], condition_columns=COLUMNS,
                     simulator=lubrication_model)
     assert fit.success and fit.values["cutoff_gap"] == pytest.approx(TRUE_CUTOFF_M, rel=1e-3)
+
+
+def test_a_condition_without_a_film_thickness_is_left_out_of_the_fit() -> None:
+    # it cannot be simulated: with it the fit would run it at the base parameters' thickness
+    base = ImpactParams.paper_default()
+    truth = base.replace(lubrication_cutoff_m=TRUE_CUTOFF_M)
+    measured = _measured(truth)
+    unknown = measured.iloc[[0]].assign(layer_thickness_mm=np.nan, e_n_mean=0.99)
+    fit = fit_model(pd.concat([measured, unknown], ignore_index=True), base, ["cutoff_gap"],
+                    condition_columns=COLUMNS, simulator=lubrication_model)
+    assert fit.values["cutoff_gap"] == pytest.approx(TRUE_CUTOFF_M, rel=1e-3)

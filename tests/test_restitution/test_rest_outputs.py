@@ -143,3 +143,12 @@ def test_an_interrupt_drops_the_queued_tasks(tmp_path: Path) -> None:
                     raise KeyboardInterrupt
     assert done == [0, 1]
     assert time.perf_counter() - started < 1.0  # 40 tasks of 0.05 s would take 2 s
+
+
+def test_every_numeric_condition_field_is_checked_in_drops_tables() -> None:
+    # outputs.py keeps its own list so that stats and compare need not import the readers
+    # (and OpenCV); it must not fall behind the metadata's numeric keys.
+    from restitution.outputs import NUMERIC_DROP_COLUMNS
+    from tracking.io.metadata import NON_CONDITION_KEYS, NUMERIC_KEYS
+
+    assert set(NUMERIC_KEYS) - NON_CONDITION_KEYS <= set(NUMERIC_DROP_COLUMNS)

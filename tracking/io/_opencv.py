@@ -112,6 +112,7 @@ class VideoSource(FrameSource):
                 path, "no frame could be decoded (unreadable codec or corrupt file)"
             )
         self._decoded_like = (first.shape, first.dtype)  # what cap.read() fills
+        self._ahead_most = max(READ_AHEAD_BYTES // first.nbytes, 2)  # frames decoded ahead at most
         first = _grey(first)
         self._shape = (int(first.shape[0]), int(first.shape[1]))
         self._dtype = first.dtype
@@ -227,9 +228,8 @@ class VideoSource(FrameSource):
             # it is torn down under a running decode.
             self._end_ahead = weakref.finalize(self, self._ahead.shutdown)
         shape, dtype = self._decoded_like
-        most = max(READ_AHEAD_BYTES // (int(np.prod(shape)) * dtype.itemsize), 2)
         queued = self._next + self._ahead.pending
-        for _ in range(min(most - self._ahead.pending, self._n_frames - queued)):
+        for _ in range(min(self._ahead_most - self._ahead.pending, self._n_frames - queued)):
             self._ahead.ask(np.empty(shape, dtype))
 
     def _take_ahead(self) -> None:
