@@ -59,9 +59,9 @@ def _box_vs_naive(drop_spec, motion, camera, seed: int) -> tuple[float, float]:
     Both paths see the same exposure instants; the naive one composes every instant over the
     whole frame (no moving box, no static cache). Sensor noise is left out of both.
     """
-    from simulate import camera_compose as cc
-    from simulate.camera_render import SceneGeometry, SceneRenderer
-    from simulate.camera_timeline import DropTimeline
+    from simulate.camera import compose as cc
+    from simulate.camera.render import SceneGeometry, SceneRenderer
+    from simulate.camera.timeline import DropTimeline
 
     geometry = SceneGeometry(radius_px=drop_spec.radius_m / camera.m_per_px,
                              wall_row_px=camera.wall_row_px,
@@ -91,8 +91,8 @@ def _box_vs_naive(drop_spec, motion, camera, seed: int) -> tuple[float, float]:
 
 def run(n_drops: int) -> pd.DataFrame:
     from simulate.camera import DropScatter, draw_scatter, render_drop, write_drop
-    from simulate.camera_compose import DropSpec
-    from simulate.camera_settings import CameraSettings
+    from simulate.camera.compose import DropSpec
+    from simulate.camera.settings import CameraSettings
     from simulate.integrate import simulate_impact
     from simulate.params import ImpactParams
 

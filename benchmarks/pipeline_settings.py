@@ -130,8 +130,8 @@ def _subpixel_method(method: str):
 
 def _chain(path: Path, variant: Variant) -> float:
     """e_n of one recording through the per-drop chain with the variant's settings."""
-    from restitution.fit import fit_impact
-    from restitution.kinematics import to_physical
+    from restitution.drop.fit import fit_impact
+    from restitution.drop.kinematics import to_physical
     from tracking.io import open_recording
     from tracking.track import TrackSettings, track_recording
 

@@ -90,7 +90,7 @@ def _decode_all(paths: list[Path], jobs: int) -> None:
 
 
 def _process(paths: list[Path], jobs: int, figures: bool) -> pd.DataFrame:
-    from restitution.batch import ProcessSettings, process_recordings
+    from restitution.batch.runner import ProcessSettings, process_recordings
 
     with tempfile.TemporaryDirectory() as out:
         return process_recordings(paths, out, ProcessSettings(figures=figures), jobs=jobs).drops
@@ -115,7 +115,7 @@ def _run_here(label: str, drops: int, jobs: int) -> float:
     run OpenCV's threaded functions can hang in OpenCV (seen on the tracker of the working
     tree), and one run's caches and heap must not help or hurt the next.
     """
-    import restitution.batch  # noqa: F401  (imports are not what is measured)
+    import restitution.batch.runner  # noqa: F401  (imports are not what is measured)
     import tracking.io  # noqa: F401
 
     func, args, pinned = _runs(_render(drops), jobs)[label]
@@ -165,11 +165,11 @@ def _time_split(paths: list[Path]) -> dict[str, float]:
     """Seconds per stage of one serial pass over ``paths``, decoding ahead off, figures on."""
     from dataclasses import replace
 
-    from restitution.batch import ProcessSettings, _physical_table, order_columns, _write_tables
-    from restitution.drop_figures import save_drop_figures
-    from restitution.fit import fit_impact
-    from restitution.frame_keeper import keep_frames
-    from restitution.kinematics import to_physical
+    from restitution.batch.runner import ProcessSettings, _physical_table, order_columns, _write_tables
+    from restitution.drop.figures import save_drop_figures
+    from restitution.drop.fit import fit_impact
+    from restitution.drop.frame_keeper import keep_frames
+    from restitution.drop.kinematics import to_physical
     from restitution.outputs import store_cached_row, write_table
     from tracking.io import open_recording, set_decode_ahead
     from tracking.track import track_recording

@@ -4,7 +4,7 @@ Sources (each recording with its ``<stem>.truth.json``):
 
 (a) ``indep_render``: ``tests/indep_render/make_batch.py`` (its own geometry, photometry,
     noise and writers; 2000-10000 fps, entry through the border, low contrast, AVI/TIFF/MRAW);
-(b) the project's camera through its scene-variation matrix, ``python -m simulate.camera_matrix``
+(b) the project's camera through its scene-variation matrix, ``python -m simulate.camera.matrix``
     (one folder per nuisance case and combination).
 
 Trackers, scored against the truth on the same files:
@@ -295,7 +295,7 @@ def render_camera(out: Path, drops: int, only: Iterable[str] | None = None) -> P
     if (out / "matrix.csv").exists():
         print(f"reusing the matrix rendered in {out}", file=sys.stderr)
         return out
-    cmd = [sys.executable, "-m", "simulate.camera_matrix", str(out), "--drops", str(drops)]
+    cmd = [sys.executable, "-m", "simulate.camera.matrix", str(out), "--drops", str(drops)]
     _run(cmd + (["--only", *only] if only else []))
     return out
 
@@ -504,7 +504,7 @@ def report(scored: pd.DataFrame, summary: pd.DataFrame, info: dict[str, Any],
     lines = ["# Robustness: wetimpact and a simple baseline on two independent renderers", "",
              f"`{command}` (issue 10's acceptance table; every number from this run).", "",
              "Sources: `indep_render` = tests/indep_render/make_batch.py (seed 1), `camera` = "
-             "`python -m simulate.camera_matrix` (each nuisance case alone and in combinations, "
+             "`python -m simulate.camera.matrix` (each nuisance case alone and in combinations, "
              "seed 0). Trackers: `wetimpact process --no-figures` against the baseline written in "
              "benchmarks/robustness.py (brightest-value background, Otsu threshold, largest "
              "contour, least-squares circle, wall and surface from the row profile, parabolas "
@@ -526,7 +526,7 @@ def report(scored: pd.DataFrame, summary: pd.DataFrame, info: dict[str, Any],
               "drag; g = 9.81 in indep_render, 9.80665 m/s^2 in the camera), the baseline's "
               "model (a parabola with g = 9.81 m/s^2 fixed); wetimpact's "
               "fit lets the acceleration vary within a Gaussian prior around g "
-              "(restitution.fit.FitSettings.gravity_sigma_m_s2: room for the drag of real "
+              "(restitution.drop.fit.FitSettings.gravity_sigma_m_s2: room for the drag of real "
               "granules), a freedom that on these renderers can only add scatter. The baseline "
               "gives no uncertainty and no warnings and checks nothing beyond the radius: a "
               "drop it gets wrong is reported ok unless a window is too short.", "",

@@ -123,7 +123,7 @@ NOTES = (
     "results folder grows by ~100 kB per recording (track table, two figures, cache entry). Peak "
     "memory: `process` and `report` grow by a few tens of kB per recording; `stats` by ~65 kB per "
     "drop of a condition (850 MB for 10,000 drops in one condition): its bootstrap CI draws a "
-    "4000 x n resample matrix (restitution/stats.py).",
+    "4000 x n resample matrix (restitution/condition/stats.py).",
 )
 
 

@@ -1,6 +1,6 @@
 """Checks a user can run on a Track: sub-pixel bias of the centre (pixel locking), and the
 overlay of what the tracker found on a frame (with its colour key and a scale bar), the one
-drawing of it that the per-drop figures of :mod:`restitution.drop_figures` use too."""
+drawing of it that the per-drop figures of :mod:`restitution.drop.figures` use too."""
 
 from __future__ import annotations
 

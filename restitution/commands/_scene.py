@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import click
 
 if TYPE_CHECKING:
-    from restitution.fit import FitSettings
+    from restitution.drop.fit import FitSettings
     from tracking.io.view import View
     from tracking.track import TrackSettings
 
@@ -68,8 +68,8 @@ def scene_settings(roi: str | None, rotate: str | None, wall_side: str | None, f
     click.BadParameter, click.ClickException
         A bad option value or settings file, with the reason.
     """
-    from restitution.fit import FitSettings
-    from restitution.settings_file import SettingsFileError, read_settings
+    from restitution.drop.fit import FitSettings
+    from restitution.batch.settings_file import SettingsFileError, read_settings
     from tracking.io.view import ROTATION_FOR_WALL, View
     from tracking.track import TrackSettings
 

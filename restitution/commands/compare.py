@@ -12,8 +12,8 @@ if TYPE_CHECKING:
     import pandas as pd
     from tqdm import tqdm
 
-    from restitution.compare import CompareSettings
-    from restitution.model_fit import ModelFit
+    from restitution.condition.compare import CompareSettings
+    from restitution.condition.model_fit import ModelFit
 
 #: per-condition drops drawn as measured-over-simulated overlays by default
 DEFAULT_DROP_FIGURES = 2
@@ -71,7 +71,7 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
       wetimpact compare other_results/ --params results/fitted_params.json
       wetimpact compare results/ --models paper,stokes,master,dem
     """
-    from restitution.compare import (
+    from restitution.condition.compare import (
         CompareSettings,
         ci_summary,
         compare_conditions,
@@ -80,7 +80,7 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
         write_compare,
     )
     from restitution.errors import CompareError
-    from restitution.model_fit import load_params_file, validate_fit_names
+    from restitution.condition.model_fit import load_params_file, validate_fit_names
     from simulate.params import ImpactParams
 
     from simulate.models import parse_model_names
@@ -138,8 +138,8 @@ def _rank_models(run_dir: Path, drops: pd.DataFrame, stats: pd.DataFrame,
                  settings: CompareSettings, names: Sequence[str], no_figures: bool,
                  progress: bool | None) -> tuple[pd.DataFrame, list[Path]]:
     """compare --models: fit and rank the models, write compare_models*.csv and the figure."""
-    from restitution.compare import measured_conditions
-    from restitution.model_fit import plot_models, rank_models
+    from restitution.condition.compare import measured_conditions
+    from restitution.condition.model_fit import plot_models, rank_models
     from restitution.outputs import write_table
     from simulate.models import get_model
 
@@ -173,7 +173,7 @@ def _rms(values: pd.Series) -> float:
 
 def _fit(measured: pd.DataFrame, columns: Sequence[str], settings: CompareSettings,
          names: Sequence[str], fit_path: Path, progress: bool | None) -> tuple[ModelFit, Path]:
-    from restitution.model_fit import fit_model, write_fitted_params
+    from restitution.condition.model_fit import fit_model, write_fitted_params
 
     with _bar(None, f"fit {', '.join(names)}", progress) as bar:
         fit = fit_model(measured, settings.base_params, names, condition_columns=columns,
@@ -194,8 +194,8 @@ def _fit_summary(fit: ModelFit, fit_path: Path) -> str:
 def _write_figures(run_dir: Path, table: pd.DataFrame, drops: pd.DataFrame,
                    settings: CompareSettings, curve_points: int, drop_figures: int,
                    progress: bool | None) -> list[Path]:
-    from restitution import compare_plots
-    from restitution.compare import CURVE_GROUP_COLUMNS, layer_sweeps
+    from restitution.condition import compare_plots
+    from restitution.condition.compare import CURVE_GROUP_COLUMNS, layer_sweeps
     from restitution.outputs import write_table
 
     figures_dir = run_dir / "figures"
@@ -221,8 +221,8 @@ def _bridge_figure(table: pd.DataFrame, settings: CompareSettings, path: Path) -
     """Fig 13 for the thickest measured layer whose simulated granule ruptured its bridge."""
     import math
 
-    from restitution import compare_plots
-    from restitution.compare import params_for_condition
+    from restitution.condition import compare_plots
+    from restitution.condition.compare import params_for_condition
     from simulate.integrate import simulate_impact
 
     candidates = table[(table["layer_thickness_mm"] > 0) & ~table["stuck_sim"].astype(bool)]
@@ -241,8 +241,8 @@ def _drop_overlays(run_dir: Path, table: pd.DataFrame, drops: pd.DataFrame,
     """Measured x(t), v(x) over the simulation of the drop's own impact speed."""
     import pandas as pd
 
-    from restitution import compare_plots
-    from restitution.compare import condition_columns, params_for_condition
+    from restitution.condition import compare_plots
+    from restitution.condition.compare import condition_columns, params_for_condition
     from restitution.outputs import inside, safe_name
     from simulate.integrate import simulate_impact
 

@@ -11,7 +11,7 @@ from restitution.commands._options import POSITIVE
 from restitution.commands._scene import scene_options, scene_settings
 
 if TYPE_CHECKING:
-    from restitution.batch import BatchResult
+    from restitution.batch.runner import BatchResult
 
 
 @click.command(short_help="Track and fit every recording: e_n per drop -> drops.csv.")
@@ -67,7 +67,7 @@ def process(paths: tuple[Path, ...], out_dir: Path, fps: float | None, mm_per_px
       wetimpact process side_view.mp4 --out results/ --fps 16000 --roi 0:400:420:640 --wall-side bottom
       wetimpact process recordings/ --out results/ --settings lab.toml
     """
-    from restitution.batch import (
+    from restitution.batch.runner import (
         BatchIncomplete,
         BatchInterrupted,
         ProcessSettings,
@@ -120,7 +120,7 @@ def _check_plausible(**values: float | None) -> None:
 
 def _summary(result: BatchResult, out_dir: Path) -> None:
     """What the run did, the drops table, and every warning about its inputs."""
-    from restitution.batch import scale_mismatches
+    from restitution.batch.runner import scale_mismatches
 
     n = len(result.drops)
     n_ok = n - len(result.failures)

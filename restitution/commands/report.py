@@ -25,7 +25,7 @@ def report(run_dir: Path, output: Path | None, title: str | None) -> None:
       wetimpact report results/ -o h200um_series.html --title "h_s = 200 um series"
     """
     from restitution.errors import ReportError
-    from restitution.report import write_report
+    from restitution.report.page import write_report
 
     try:
         path = write_report(run_dir, output, title=title)

@@ -28,7 +28,7 @@ def stats(run_dir: Path, group_by: tuple[str, ...], no_figures: bool) -> None:
       wetimpact stats results/ --by layer_thickness_mm --by viscosity_mPas
     """
     from restitution.errors import StatsError
-    from restitution.stats import write_stats
+    from restitution.condition.stats import write_stats
 
     try:
         run = write_stats(run_dir, group_by=group_by or None, figures=not no_figures)

@@ -46,7 +46,7 @@ def track(paths: tuple[Path, ...], out_dir: Path, fps: float | None, neck: bool,
     """
     from restitution.commands.process import _check_plausible
     from restitution.errors import RestitutionError
-    from restitution.track_batch import SUMMARY_FILE, TrackOnlySettings, track_recordings
+    from restitution.batch.track_only import SUMMARY_FILE, TrackOnlySettings, track_recordings
     from tracking.errors import TrackingError
 
     _check_plausible(fps=fps)

@@ -12,7 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 from restitution.cli import main
-from restitution.settings_file import SettingsFileError, read_settings
+from restitution.batch.settings_file import SettingsFileError, read_settings
 
 MOVIE6 = "harris-lowwe-drop-rebound/Movie6_rebound_oil_coated_slide.mp4"
 #: The three drops side by side (Oh = 0.03, 0.29, 0.71 from left to right): one ROI each.

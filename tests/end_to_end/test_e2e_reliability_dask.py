@@ -96,7 +96,7 @@ def test_the_workers_run_one_thread_per_numerical_library(cluster: Cluster) -> N
     import cv2
     import threadpoolctl
 
-    from restitution.executor import ClusterExecutor, run_tasks
+    from restitution.batch.executor import ClusterExecutor, run_tasks
 
     executor = ClusterExecutor(cluster.address, [])
     try:  # a task on each worker first: the limits are set before a worker's first task
@@ -137,8 +137,8 @@ def test_a_worker_that_cannot_see_the_recordings_is_named(project_root: Path, tm
 
 def test_a_worker_of_another_version_is_refused(project_root: Path, tmp_path: Path) -> None:
     preload = tmp_path / "other_version.py"
-    preload.write_text("import restitution.executor\n"
-                       "restitution.executor.package_version = lambda: '0.0.0+other'\n")
+    preload.write_text("import restitution.batch.executor\n"
+                       "restitution.batch.executor.package_version = lambda: '0.0.0+other'\n")
     outcome = _process_one_on(Cluster(tmp_path / "cwd", workers=1, worker_args=["--preload", str(preload)]),
                               project_root, tmp_path)
     assert outcome.returncode == 1
@@ -227,7 +227,7 @@ def _pool_thread_counts() -> tuple[int, int, str]:
 def test_jobs_workers_run_one_thread_per_numerical_library_and_the_parent_gets_its_own_back() -> None:
     import cv2
 
-    from restitution.executor import open_executor, run_tasks
+    from restitution.batch.executor import open_executor, run_tasks
 
     before = cv2.getNumThreads()
     with open_executor(jobs=2) as executor:
@@ -240,7 +240,7 @@ def test_no_more_than_a_window_of_tasks_is_submitted_ahead() -> None:
     # all 10,000 futures were submitted at once
     from concurrent.futures import ThreadPoolExecutor
 
-    from restitution.executor import run_tasks
+    from restitution.batch.executor import run_tasks
 
     class Watched(ThreadPoolExecutor):
         window = 4

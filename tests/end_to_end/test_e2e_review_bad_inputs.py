@@ -127,7 +127,7 @@ def _bad_batch(folder: Path, good: Path, mraw: Path | None = None) -> dict[str, 
         (folder / f"{name}.json").write_text(meta)
     expected = {name: words for name, (_, _, words) in broken.items()}
     if mraw is not None:  # a Photron file cut short, header intact
-        from simulate.camera_writers import write_mraw
+        from simulate.camera.writers import write_mraw
         from tracking.io import open_recording
 
         with open_recording(good) as rec:

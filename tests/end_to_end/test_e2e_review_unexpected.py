@@ -15,7 +15,7 @@ def broken_stats(monkeypatch: pytest.MonkeyPatch) -> None:
     def explode(*args, **kwargs):
         raise RuntimeError("matplotlib\nwent wrong")
 
-    monkeypatch.setattr("restitution.stats.write_stats", explode)
+    monkeypatch.setattr("restitution.condition.stats.write_stats", explode)
 
 
 def test_unexpected_error_is_one_line_naming_it_a_bug(tmp_path: Path, broken_stats: None) -> None:

@@ -136,9 +136,9 @@ def make_simulated_results(run_dir: Path, params: ImpactParams, layers_mm: tuple
     e_n offset by +-``E_N_SCATTER`` in turn (an even number of drops keeps the mean exact and
     gives the confidence interval a width), so the measured mean e_n is the simulated one; drops.csv, tracks/<video>.csv (t_s,
     x_mm, v_m_s at 4000 fps, 2 ms of free fall before surface contact) and stats.csv (by
-    ``restitution.stats.write_stats``, as `wetimpact stats` writes it) are written.
+    ``restitution.condition.stats.write_stats``, as `wetimpact stats` writes it) are written.
     """
-    from restitution.stats import write_stats
+    from restitution.condition.stats import write_stats
     from simulate.integrate import simulate_impact
 
     (run_dir / "tracks").mkdir(parents=True, exist_ok=True)

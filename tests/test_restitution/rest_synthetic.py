@@ -117,7 +117,7 @@ def make_drop(
 
 @dataclass(frozen=True)
 class HermiteMotion:
-    """An impact motion for :func:`simulate.camera_compose.render_motion` with known truth.
+    """An impact motion for :func:`simulate.camera.compose.render_motion` with known truth.
 
     Simulator time (0 at surface contact). Wet: constant deceleration from (x = 0, v) to
     rest at 90 % of the film depth (never into the wall), then a monotone cubic up to the

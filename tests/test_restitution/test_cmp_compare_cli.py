@@ -16,7 +16,7 @@ from click.testing import CliRunner
 
 from cmp_helpers import make_simulated_results
 from restitution.cli import main
-from restitution.compare import COMPARE_COLUMNS, params_for_condition
+from restitution.condition.compare import COMPARE_COLUMNS, params_for_condition
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 

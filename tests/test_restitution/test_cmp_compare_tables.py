@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from restitution.compare import (
+from restitution.condition.compare import (
     CompareError,
     condition_columns,
     measured_conditions,
@@ -101,7 +101,7 @@ def test_ci_summary_does_not_count_conditions_without_a_ci_as_misses() -> None:
 
     import pandas as pd
 
-    from restitution.compare import ci_summary
+    from restitution.condition.compare import ci_summary
 
     table = pd.DataFrame({
         "e_n_ci_low": [0.60, 0.50, math.nan, 0.0],   # the third has one good drop: no CI
@@ -125,7 +125,7 @@ def test_stats_groups_that_mix_liquids_are_refused():
 
 
 def test_a_condition_without_a_film_thickness_is_not_simulated():
-    from restitution.compare import CompareSettings, compare_conditions
+    from restitution.condition.compare import CompareSettings, compare_conditions
 
     drops = _drops()
     drops.loc[drops["layer_thickness_mm"] == 0.5, "layer_thickness_mm"] = np.nan

@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 from cmp_helpers import E_DRY, lubrication_model
-from restitution.model_fit import (
+from restitution.condition.model_fit import (
     FITTABLE,
     Z_95,
     fit_model,

@@ -15,7 +15,7 @@ from click.testing import CliRunner
 
 from cmp_helpers import make_simulated_results
 from restitution.cli import main
-from restitution.model_fit import MODEL_RANK_COLUMNS, model_conditions, rank_models
+from restitution.condition.model_fit import MODEL_RANK_COLUMNS, model_conditions, rank_models
 from simulate.models import get_model
 from simulate.params import ImpactParams
 

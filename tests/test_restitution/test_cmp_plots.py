@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from restitution.compare_plots import bridge_forces, plot_bridge_forces
+from restitution.condition.compare_plots import bridge_forces, plot_bridge_forces
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 
@@ -50,7 +50,7 @@ def test_energy_parts_of_the_sweep_close_the_balance_of_eq_11() -> None:
     """Fig 12's numbers: E_kin - sum of the energy every force took = E_kin,R, per thickness."""
     import pandas as pd
 
-    from restitution.compare import CompareSettings, layer_sweeps
+    from restitution.condition.compare import CompareSettings, layer_sweeps
 
     table = pd.DataFrame({"layer_thickness_mm": [0.2, 0.5], "viscosity_mPas": [4.5, 4.5],
                           "v_impact_m_s": [2.36, 2.36], "rupture_height_mm": [1.9, 2.1]})

@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 
 from cmp_helpers import browser_render_status, chromium_path, make_results_folder, save_line_figure
-from restitution.drop_figures import drop_figure_paths
-from restitution.report import (
+from restitution.drop.figures import drop_figure_paths
+from restitution.report.page import (
     GALLERY_PAGE_DROPS,
     ReportError,
     collect_report_inputs,

@@ -11,12 +11,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from restitution.batch import ProcessSettings, RESULT_COLUMNS, process_recordings
-from restitution.cv_chart import LineChart, nice_ticks
-from restitution.drop_figures import drop_figure_paths, save_overlay
-from restitution.fit import fit_impact
-from restitution.frame_keeper import keep_frames
-from restitution.kinematics import to_physical
+from restitution.batch.runner import ProcessSettings, RESULT_COLUMNS, process_recordings
+from restitution.drop.chart import LineChart, nice_ticks
+from restitution.drop.figures import drop_figure_paths, save_overlay
+from restitution.drop.fit import fit_impact
+from restitution.drop.frame_keeper import keep_frames
+from restitution.drop.kinematics import to_physical
 from tracking.diagnostics import OVERLAY_COLOURS, overlay, overlay_key
 from tracking.io import open_recording
 from tracking.track import track_recording

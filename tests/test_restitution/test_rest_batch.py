@@ -102,7 +102,7 @@ def test_process_and_stats_errors_are_messages(tmp_path: Path) -> None:
 
 def test_dask_scheduler_runs_the_same_tasks(recordings: Path, tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
-    from restitution.batch import ProcessSettings, process_recordings
+    from restitution.batch.runner import ProcessSettings, process_recordings
 
     settings = ProcessSettings(figures=False)
     local = process_recordings([recordings], tmp_path / "local", settings).drops

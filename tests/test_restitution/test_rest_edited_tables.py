@@ -67,9 +67,9 @@ def test_the_report_leaves_out_figures_of_recordings_no_longer_in_the_run(result
 
 
 def test_a_recording_that_now_fails_leaves_no_outputs_of_its_earlier_run(tmp_path: Path) -> None:
-    from restitution.batch import ProcessSettings, process_one
+    from restitution.batch.runner import ProcessSettings, process_one
 
-    from restitution.drop_figures import drop_figure_paths
+    from restitution.drop.figures import drop_figure_paths
 
     out = tmp_path / "out"
     for stale in (out / "tracks/drop_7.csv", *drop_figure_paths(out, "drop_7").values(),

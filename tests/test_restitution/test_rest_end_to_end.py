@@ -1,9 +1,9 @@
 """Synthetic camera -> recording files -> tracker -> fits -> drops.csv, against the truth.
 
 Fast subset (default): 8 drops over dry, thin, thick and sticking conditions, rendered by
-:func:`simulate.camera_compose.render_motion` from motions with exactly known v, v_R
+:func:`simulate.camera.compose.render_motion` from motions with exactly known v, v_R
 (rest_synthetic.HermiteMotion), written as AVI with sidecars and run through
-:func:`restitution.batch.process_recordings` (the code path of `wetimpact process`).
+:func:`restitution.batch.runner.process_recordings` (the code path of `wetimpact process`).
 Through the real simulator (:func:`simulate.camera.render_batch`): 2 drops each of dry,
 thin (200 um), thick (500 um), sticking (1 mm, 100 mPa s) and the sticking border
 (200 um, 30 mPa s: a mix of stuck and bouncing drops) by default; slow: 20 drops each,
@@ -25,7 +25,7 @@ import pandas as pd
 import pytest
 from rest_synthetic import HermiteMotion
 
-from restitution.batch import ProcessSettings, process_recordings
+from restitution.batch.runner import ProcessSettings, process_recordings
 
 R_M = 0.875e-3
 #: (name, layer m, v m/s, e_n, rupture height m, stuck)
@@ -43,8 +43,8 @@ DROPS = [
 
 def _render(folder: Path) -> dict[str, dict]:
     from simulate.camera import write_drop
-    from simulate.camera_compose import DropSpec, render_motion
-    from simulate.camera_settings import CameraSettings
+    from simulate.camera.compose import DropSpec, render_motion
+    from simulate.camera.settings import CameraSettings
 
     camera = CameraSettings()
     truth = {}
@@ -145,7 +145,7 @@ def test_fifty_drop_condition_through_the_simulator(tmp_path: Path) -> None:
     # reported sigma not smaller than the real error, bias included: RMS of the pulls (50 drops)
     assert np.sqrt(np.mean(pulls**2)) <= 1.2
 
-    from restitution.stats import per_condition
+    from restitution.condition.stats import per_condition
 
     stats = per_condition(drops, ["layer_thickness_mm", "viscosity_mPas"])
     assert len(stats) == 1

@@ -17,8 +17,8 @@ import pandas as pd
 import pytest
 from rest_synthetic import make_drop
 
-from restitution.fit import FitSettings, fit_impact
-from restitution.kinematics import to_physical
+from restitution.drop.fit import FitSettings, fit_impact
+from restitution.drop.kinematics import to_physical
 
 CONDITIONS = {
     "dry": dict(layer_m=0.0, e_n=0.735),

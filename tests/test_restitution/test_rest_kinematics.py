@@ -8,7 +8,7 @@ import pytest
 from rest_synthetic import make_drop
 
 from restitution.errors import KinematicsError
-from restitution.kinematics import calibrate_scale, smoothed_velocity, to_physical
+from restitution.drop.kinematics import calibrate_scale, smoothed_velocity, to_physical
 from tracking.track import TrackMeta
 
 

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from restitution.errors import ProcessError
-from restitution.executor import open_executor, run_tasks, workers_decode_ahead
+from restitution.batch.executor import open_executor, run_tasks, workers_decode_ahead
 from restitution.outputs import (
     atomic_write,
     input_key,
@@ -114,7 +114,7 @@ def test_a_column_of_mixed_cells_does_not_stop_the_parquet_table(tmp_path: Path)
     # A sidecar field given as a number in one recording and as text in the next: pyarrow has
     # no type for the column; it is written as text, and drops.csv is written regardless.
     pytest.importorskip("pyarrow")
-    from restitution.batch import _write_tables
+    from restitution.batch.runner import _write_tables
 
     drops = pd.DataFrame({"video": ["a", "b"], "status": ["ok", "ok"], "error": ["", ""],
                           "operator": [1, "Anna"], "e_n": [0.5, 0.6]})

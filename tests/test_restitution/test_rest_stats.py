@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from restitution.stats import SMALL_SAMPLE, bootstrap_mean_ci, mean_ci, outlier_mask, per_condition, wilson_interval
+from restitution.condition.stats import SMALL_SAMPLE, bootstrap_mean_ci, mean_ci, outlier_mask, per_condition, wilson_interval
 
 
 def test_wilson_interval_matches_the_closed_form() -> None:
@@ -73,7 +73,7 @@ def test_per_condition_groups_counts_and_sticking() -> None:
 
 
 def test_stats_figures_follow_the_conditions_that_vary(tmp_path) -> None:
-    from restitution.plots import save_stats_figures
+    from restitution.condition.stats_plots import save_stats_figures
 
     rng = np.random.default_rng(0)
     rows = []
@@ -95,7 +95,7 @@ def test_stats_figures_follow_the_conditions_that_vary(tmp_path) -> None:
 
 
 def test_figure_lines_join_only_conditions_that_differ_in_the_x_quantity() -> None:
-    from restitution.plots import stats_series
+    from restitution.condition.stats_plots import stats_series
 
     rows = []
     for layer, viscosity, v in [(0.0, np.nan, 2.36), (0.2, 4.5, 2.37), (0.2, 20.0, 2.33), (0.2, 50.0, 2.37),
@@ -118,7 +118,7 @@ def test_figure_lines_join_only_conditions_that_differ_in_the_x_quantity() -> No
 
 
 def test_drops_without_any_condition_get_a_readable_label() -> None:
-    from restitution.stats import UNKNOWN_CONDITION
+    from restitution.condition.stats import UNKNOWN_CONDITION
 
     drops = pd.DataFrame([
         {"video": "good", "status": "ok", "e_n": 0.6, "e_n_err": 0.001, "stuck": False, "v_impact_m_s": 2.36,

@@ -16,8 +16,8 @@ import hashlib
 
 import numpy as np
 
-from simulate.camera_compose import DropSpec, RenderedDrop, render_motion
-from simulate.camera_settings import CameraSettings
+from simulate.camera.compose import DropSpec, RenderedDrop, render_motion
+from simulate.camera.settings import CameraSettings
 
 from camera_motions import KinkedMotion
 

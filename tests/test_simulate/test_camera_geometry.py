@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simulate.camera_compose import DropSpec, render_motion
-from simulate.camera_render import Instants, SceneGeometry, SceneRenderer, interval_coverage
-from simulate.camera_settings import CameraSettings
+from simulate.camera.compose import DropSpec, render_motion
+from simulate.camera.render import Instants, SceneGeometry, SceneRenderer, interval_coverage
+from simulate.camera.settings import CameraSettings
 
 from camera_motions import KinkedMotion
 
@@ -194,8 +194,8 @@ def test_exposure_mean_centre_is_what_a_bounce_frame_shows() -> None:
 def test_moving_boxes_equal_the_whole_frame_composition(camera: CameraSettings) -> None:
     """Pasting boxes on the cached static scene changes nothing against drawing everything
     (the granule's box also holds a liquid cap hanging under it)."""
-    from simulate import camera_compose as cc
-    from simulate.camera_timeline import DropTimeline
+    from simulate.camera import compose as cc
+    from simulate.camera.timeline import DropTimeline
 
     motion = KinkedMotion()
     spec = DropSpec(radius_m=0.875e-3, layer_thickness_m=200e-6, v_impact_m_s=motion.v)

@@ -25,10 +25,10 @@ import pytest
 pytest.importorskip("simulate.integrate")
 
 from simulate.camera import render_drop  # noqa: E402
-from simulate.camera_matrix import (COMBINATIONS, NUISANCES, MatrixCase, Nuisance,  # noqa: E402
+from simulate.camera.matrix import (COMBINATIONS, NUISANCES, MatrixCase, Nuisance,  # noqa: E402
                                     ViewPlan, case_names, combine, fit_view, main,
                                     matrix_cases)
-from simulate.camera_settings import CameraSettings  # noqa: E402
+from simulate.camera.settings import CameraSettings  # noqa: E402
 
 tracking_io = pytest.importorskip("tracking.io")
 

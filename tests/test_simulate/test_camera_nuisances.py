@@ -14,11 +14,11 @@ import cv2
 import numpy as np
 import pytest
 
-from simulate import camera_compose as cc
-from simulate.camera_compose import DropSpec, render_motion
-from simulate.camera_render import Instants, SceneGeometry, SceneRenderer
-from simulate.camera_settings import CameraSettings
-from simulate.camera_timeline import DropTimeline
+from simulate.camera import compose as cc
+from simulate.camera.compose import DropSpec, render_motion
+from simulate.camera.render import Instants, SceneGeometry, SceneRenderer
+from simulate.camera.settings import CameraSettings
+from simulate.camera.timeline import DropTimeline
 
 from camera_motions import KinkedMotion
 

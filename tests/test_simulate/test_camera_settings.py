@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from simulate.camera_compose import DropSpec
-from simulate.camera_settings import CameraSettings, DropScatter
+from simulate.camera.compose import DropSpec
+from simulate.camera.settings import CameraSettings, DropScatter
 
 
 @pytest.mark.parametrize("changes, field", [

@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("simulate.integrate")
 
 from simulate.camera import CameraSettings, render_drop  # noqa: E402
-from simulate.camera_timeline import PHASES  # noqa: E402
+from simulate.camera.timeline import PHASES  # noqa: E402
 from simulate.params import ImpactParams  # noqa: E402
 
 CAMERA = CameraSettings(pinch_off=True)

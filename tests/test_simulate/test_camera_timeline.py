@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simulate.camera_compose import DropSpec, render_motion
-from simulate.camera_settings import CameraSettings
-from simulate.camera_timeline import DropTimeline
+from simulate.camera.compose import DropSpec, render_motion
+from simulate.camera.settings import CameraSettings
+from simulate.camera.timeline import DropTimeline
 
 from camera_motions import KinkedMotion
 

@@ -13,9 +13,9 @@ import pandas as pd
 import pytest
 import tifffile
 
-from simulate.camera_compose import TRUTH_COLUMNS, DropSpec, render_motion
-from simulate.camera_settings import CameraSettings
-from simulate.camera_writers import (ffmpeg_executable, pack_12bit, write_avi,
+from simulate.camera.compose import TRUTH_COLUMNS, DropSpec, render_motion
+from simulate.camera.settings import CameraSettings
+from simulate.camera.writers import (ffmpeg_executable, pack_12bit, write_avi,
                                      write_avi_ffmpeg, write_mraw, write_tiff)
 
 from camera_motions import KinkedMotion

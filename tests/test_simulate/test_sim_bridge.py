@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from restitution.compare_plots import bridge_forces
+from restitution.condition.compare_plots import bridge_forces
 from simulate.bridge import edge_gap_from_volume, pinned_wetted_angle, pitois_viscous_force
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams

@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from restitution.cli import main
-from restitution.model_fit import PARAMS_FILE_FORMAT
+from restitution.condition.model_fit import PARAMS_FILE_FORMAT
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 from simulate.sweep import sticking_thickness

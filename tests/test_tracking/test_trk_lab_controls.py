@@ -10,8 +10,8 @@ import pytest
 import tifffile
 from indep_render import DropSpec, render_drop
 
-from restitution.fit import fit_impact
-from restitution.kinematics import to_physical
+from restitution.drop.fit import fit_impact
+from restitution.drop.kinematics import to_physical
 from tracking.io import Recording, View, open_recording
 from tracking.scene import Background, find_scene_lines
 from tracking.track import TrackSettings, track_recording

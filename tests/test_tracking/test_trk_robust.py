@@ -26,8 +26,8 @@ from indep_render import DropSpec, render_drop
 from indep_render.make_batch import analysable
 from indep_render.render import Renderer
 
-from restitution.fit import FitSettings, fit_flight, fit_impact
-from restitution.kinematics import to_physical
+from restitution.drop.fit import FitSettings, fit_flight, fit_impact
+from restitution.drop.kinematics import to_physical
 from restitution.errors import FitError, KinematicsError
 from tracking.errors import TrackFailure
 from tracking.io import Recording, open_recording

@@ -5,7 +5,7 @@ The motion is a small kinematic stand-in for a simulated impact (it satisfies th
 rebound at ``e * v0`` under gravity and a liquid bridge whose neck thins linearly from the
 camera's attachment radius to ``neck_end_frac * R`` at a chosen rupture time. Knowing the
 rupture time and the neck exactly, the tests do not depend on the simulator's physics; the
-camera (``simulate.camera_compose.render_motion``) supplies the look of a real recording:
+camera (``simulate.camera.compose.render_motion``) supplies the look of a real recording:
 illumination gradient and vignetting, blur, motion blur over the exposure, shot and read noise,
 flicker, dust, a specular core, a grey film band with menisci, the mirror image, the lens-like
 bridge, retracting remnants and a satellite droplet.
@@ -18,8 +18,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from simulate.camera_compose import DropSpec, RenderedDrop, render_motion
-from simulate.camera_settings import CameraSettings
+from simulate.camera.compose import DropSpec, RenderedDrop, render_motion
+from simulate.camera.settings import CameraSettings
 from tracking.io import Recording
 from tracking.track import TrackSettings, track_recording
 

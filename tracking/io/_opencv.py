@@ -316,7 +316,7 @@ def set_decode_ahead(enabled: bool) -> None:
 
     A worker of a pool that already keeps every core busy gains nothing from a second thread
     per recording and loses to the hand-overs (5 % on the 50-drop batch with ``--jobs 2`` on
-    2 cores, benchmarks/results/process_batch.md): ``restitution.executor`` switches it off there.
+    2 cores, benchmarks/results/process_batch.md): ``restitution.batch.executor`` switches it off there.
 
     Parameters
     ----------

@@ -9,10 +9,10 @@ these: every frame comes with its ground truth (docs/CONTRACTS.md section 3)::
     write_drop(drop, "out/drop_000", fmt="avi")   # + drop_000.json, .truth.json, .truth.csv
     render_batch(params, 50, "out/", DropScatter(), fmt="avi", seed=1)   # a condition
 
-The parts: :mod:`simulate.camera_settings` (camera and scatter settings),
-:mod:`simulate.camera_timeline` (free fall + simulation + flight),
-:mod:`simulate.camera_compose` (frames and truth of one motion),
-:mod:`simulate.camera_render` (scene, optics, sensor), :mod:`simulate.camera_writers`
+The parts: :mod:`simulate.camera.settings` (camera and scatter settings),
+:mod:`simulate.camera.timeline` (free fall + simulation + flight),
+:mod:`simulate.camera.compose` (frames and truth of one motion),
+:mod:`simulate.camera.render` (scene, optics, sensor), :mod:`simulate.camera.writers`
 (AVI, TIFF, MRAW). See docs/camera.md for what the numbers mean and what still looks unreal.
 """
 
@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from simulate.camera_compose import TRUTH_COLUMNS, DropSpec, RenderedDrop, render_motion
-from simulate.camera_settings import CameraSettings, DropScatter
-from simulate.camera_writers import SUFFIXES, write_avi, write_avi_ffmpeg, write_mraw, write_tiff
+from simulate.camera.compose import TRUTH_COLUMNS, DropSpec, RenderedDrop, render_motion
+from simulate.camera.settings import CameraSettings, DropScatter
+from simulate.camera.writers import SUFFIXES, write_avi, write_avi_ffmpeg, write_mraw, write_tiff
 from simulate.errors import SimulationError
 from simulate.params import ImpactParams
 

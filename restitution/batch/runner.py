@@ -1,10 +1,10 @@
 """Many recordings -> the drops table: open, track, fit, write per-drop outputs, in parallel.
 
 The unit of work is :func:`process_one` (one recording -> one row; it never raises), run
-through :mod:`restitution.executor` on local processes or a dask cluster.
+through :mod:`restitution.batch.executor` on local processes or a dask cluster.
 :func:`process_recordings` adds what a batch needs around it: unique video names, the
 skip-unchanged cache, one run at a time per DIR, and the commit that swaps the run's outputs
-into DIR whole (:mod:`restitution.run_dir`); Ctrl-C, SIGTERM or a lost dask scheduler stop
+into DIR whole (:mod:`restitution.batch.run_dir`); Ctrl-C, SIGTERM or a lost dask scheduler stop
 it with what finished committed (docs/reliability.md).
 """
 
@@ -23,11 +23,11 @@ import numpy as np
 import pandas as pd
 
 from restitution.errors import ProcessError
-from restitution.drop_figures import drop_figure_paths, save_drop_figures
-from restitution.executor import SchedulerLost, open_executor, run_tasks, stop_on_signals
-from restitution.fit import FitSettings, fit_impact
-from restitution.frame_keeper import keep_frames
-from restitution.kinematics import to_physical
+from restitution.drop.figures import drop_figure_paths, save_drop_figures
+from restitution.batch.executor import SchedulerLost, open_executor, run_tasks, stop_on_signals
+from restitution.drop.fit import FitSettings, fit_impact
+from restitution.drop.frame_keeper import keep_frames
+from restitution.drop.kinematics import to_physical
 from restitution.outputs import (
     cache_path,
     distribution_version,
@@ -39,7 +39,7 @@ from restitution.outputs import (
     write_json,
     write_table,
 )
-from restitution.run_dir import STAGING_DIR, check_layout, commit, finish_commit, locked, new_run_id, staging_dir
+from restitution.batch.run_dir import STAGING_DIR, check_layout, commit, finish_commit, locked, new_run_id, staging_dir
 from tracking.errors import RecordingError
 
 if TYPE_CHECKING:

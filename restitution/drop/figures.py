@@ -1,10 +1,10 @@
 """The two figures of every drop: its v(x) curve with both fits (paper Fig 7) and a strip of key
 frames with what the tracker found drawn on them.
 
-Both are drawn with OpenCV straight into pixels (:mod:`restitution.cv_chart`,
+Both are drawn with OpenCV straight into pixels (:mod:`restitution.drop.chart`,
 :func:`tracking.diagnostics.overlay`), at the cost of a few milliseconds a drop instead of the
 ~200 ms two matplotlib figures took (more than tracking the drop). The strip reuses the frames
-the tracker read (:mod:`restitution.frame_keeper`) and is a JPEG (camera frames: a tenth of the
+the tracker read (:mod:`restitution.drop.frame_keeper`) and is a JPEG (camera frames: a tenth of the
 PNG's size and encoding time). Files go into ``figures/drops/<shard>/``, 256 sub-folders chosen
 by a hash of the video name, so no folder holds more than a few dozen files even at 10,000
 recordings. Every file is written atomically.
@@ -20,9 +20,9 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from restitution.cv_chart import BLACK, BLUE, CYAN, GREY, LIGHT_GREY, RED, LineChart
-from restitution.fit import FlightFit, ImpactFit
-from restitution.kinematics import Kinematics
+from restitution.drop.chart import BLACK, BLUE, CYAN, GREY, LIGHT_GREY, RED, LineChart
+from restitution.drop.fit import FlightFit, ImpactFit
+from restitution.drop.kinematics import Kinematics
 from restitution.outputs import atomic_write
 from tracking.diagnostics import label, overlay, overlay_key
 
@@ -143,7 +143,7 @@ def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit:
     Parameters
     ----------
     frames : tracking.io.FrameSource
-        The recording's frames (best a :class:`restitution.frame_keeper.KeptFrames`: no frame
+        The recording's frames (best a :class:`restitution.drop.frame_keeper.KeptFrames`: no frame
         is decoded again).
     track : pandas.DataFrame
         Its Track table.

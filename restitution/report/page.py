@@ -45,7 +45,7 @@ import pandas as pd
 
 from restitution.errors import ReportError
 from restitution.outputs import distribution_version, parse_flag, read_csv_table, write_text
-from restitution.report_template import FIGURE, LINKED_FIGURE, PAGE, SECTION
+from restitution.report.template import FIGURE, LINKED_FIGURE, PAGE, SECTION
 
 #: drops per gallery page; up to this many the gallery is on report.html itself
 GALLERY_PAGE_DROPS = 100
@@ -374,7 +374,7 @@ def _conditions_body(inputs: ReportInputs) -> str:
 
 
 def _compare_summary(table: pd.DataFrame) -> str:
-    from restitution.compare import ci_summary
+    from restitution.condition.compare import ci_summary
 
     needed = {"inside_ci", "e_n_residual", "e_n_ci_low", "e_n_ci_high"}
     if not needed <= set(table.columns):

@@ -7,7 +7,7 @@ failed). With ``neck=True`` the recording is a liquid column without a granule (
 filament, a coalescence neck): the table is the neck per frame (:mod:`tracking.neck_series`).
 
 Discovery and names are those of ``wetimpact process`` (:func:`tracking.io.discover_recordings`,
-:func:`restitution.batch.video_names`); a recording that fails is a row with the reason and
+:func:`restitution.batch.runner.video_names`); a recording that fails is a row with the reason and
 never stops the others.
 """
 
@@ -23,9 +23,9 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from restitution.batch import _crashed_row, _error_text, video_names
+from restitution.batch.runner import _crashed_row, _error_text, video_names
 from restitution.errors import ProcessError
-from restitution.executor import open_executor, run_tasks
+from restitution.batch.executor import open_executor, run_tasks
 from restitution.outputs import write_table
 from tracking.io.open import RESULTS_MARKERS
 

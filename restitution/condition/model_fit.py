@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from restitution.compare import Simulator, params_for_condition
+from restitution.condition.compare import Simulator, params_for_condition
 from restitution.errors import CompareError
 from restitution.outputs import write_json
 from simulate.integrate import simulate_impact
@@ -190,7 +190,7 @@ def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], 
     measured : pandas.DataFrame
         One row per condition with the condition columns, ``v_impact_m_s``, ``e_n_mean``,
         ``e_n_ci_low``, ``e_n_ci_high`` and optionally ``rupture_height_mm`` and
-        ``rupture_height_mm_sem`` (as built by :func:`restitution.compare.compare_conditions`
+        ``rupture_height_mm_sem`` (as built by :func:`restitution.condition.compare.compare_conditions`
         inputs).
     base : ImpactParams
         Starting point and every parameter not fitted.

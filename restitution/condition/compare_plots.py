@@ -3,7 +3,7 @@
 Every function draws one figure from tables (or one simulation result) and writes a PNG;
 none runs a simulation itself except :func:`plot_bridge_forces`, which needs the force
 model along a trajectory. Axes are in lab units (mm, ms, m/s, uJ). As in
-:mod:`restitution.plots`, only the object-oriented matplotlib API is used (no pyplot, no
+:mod:`restitution.condition.stats_plots`, only the object-oriented matplotlib API is used (no pyplot, no
 global backend switch) and every file is written atomically.
 """
 
@@ -18,7 +18,7 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from restitution.compare import CURVE_GROUP_COLUMNS
+from restitution.condition.compare import CURVE_GROUP_COLUMNS
 from restitution.outputs import atomic_write
 
 if TYPE_CHECKING:
@@ -59,7 +59,7 @@ def plot_e_n_vs_layer(table: pd.DataFrame, sweeps: pd.DataFrame, path: Path) -> 
         compare.csv (``layer_thickness_mm``, ``e_n_mean``, ``e_n_ci_low``, ``e_n_ci_high``,
         ``e_n_sim`` and the condition columns).
     sweeps : pandas.DataFrame
-        From :func:`restitution.compare.layer_sweeps`.
+        From :func:`restitution.condition.compare.layer_sweeps`.
     path : Path
         PNG to write.
 
@@ -111,7 +111,7 @@ def plot_energy_vs_layer(sweep: pd.DataFrame, path: Path) -> Path:
     Parameters
     ----------
     sweep : pandas.DataFrame
-        One curve of :func:`restitution.compare.layer_sweeps` (``layer_thickness_mm``,
+        One curve of :func:`restitution.condition.compare.layer_sweeps` (``layer_thickness_mm``,
         ``e_kin_j``, ``energy_<force>_j``, ``sticking_thickness_mm``).
     path : Path
 

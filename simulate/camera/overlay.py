@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from simulate.camera_settings import CameraSettings
+from simulate.camera.settings import CameraSettings
 
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 #: gap (px) between a box and the frame edges, and between a box's edge and its content

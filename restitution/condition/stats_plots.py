@@ -1,6 +1,6 @@
 """The statistics figures of `wetimpact stats` (paper Fig 8-10, the e_n distributions).
 
-The per-drop figures are drawn with OpenCV in :mod:`restitution.drop_figures`. Only the
+The per-drop figures are drawn with OpenCV in :mod:`restitution.drop.figures`. Only the
 object-oriented matplotlib API (``Figure`` + Agg canvas) is used, never pyplot,
 so figures can be drawn from worker threads and processes. Every file is written
 atomically.
@@ -58,7 +58,7 @@ def stats_series(stats: pd.DataFrame, x: str, by: Sequence[str], *,
     Parameters
     ----------
     stats : pandas.DataFrame
-        Output of :func:`restitution.stats.per_condition`.
+        Output of :func:`restitution.condition.stats.per_condition`.
     x : str
         Column on the x axis.
     by : sequence of str
@@ -113,7 +113,7 @@ def save_stats_figures(stats: pd.DataFrame, drops: pd.DataFrame, condition_colum
     Parameters
     ----------
     stats : pandas.DataFrame
-        Output of :func:`restitution.stats.per_condition`.
+        Output of :func:`restitution.condition.stats.per_condition`.
     drops : pandas.DataFrame
         The drops table (for the distributions).
     condition_columns : sequence of str

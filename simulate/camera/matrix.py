@@ -5,7 +5,7 @@ renders the same physics through named nuisances, each a set of overrides of the
 (``wetimpact render``'s camera and condition: 200 um film, 4.5 mPa s, 2.36 m/s, pinch-off,
 drop-to-drop scatter):
 
-* ``camera``: :class:`~simulate.camera_settings.CameraSettings` fields (look, optics, sensor,
+* ``camera``: :class:`~simulate.camera.settings.CameraSettings` fields (look, optics, sensor,
   overlays, static objects),
 * ``drop``: :meth:`ImpactParams.replace <simulate.params.ImpactParams.replace>` fields (speed,
   granule size, film),
@@ -20,7 +20,7 @@ Truth files are exactly those of ``wetimpact render`` (:func:`simulate.camera.re
 
 Use::
 
-    python -m simulate.camera_matrix OUT [--drops 2] [--only NAME ...] [--seed 0] [--list]
+    python -m simulate.camera.matrix OUT [--drops 2] [--only NAME ...] [--seed 0] [--list]
 
 writes ``OUT/<case>/drop_000.<ext>`` with sidecars and truth, ``experiment.json``,
 ``batch.truth.csv``, and ``OUT/matrix.csv`` (one row per case: its nuisances, format and
@@ -42,8 +42,8 @@ from typing import Any
 import pandas as pd
 
 from simulate.camera import render_batch
-from simulate.camera_settings import CameraSettings, DropScatter
-from simulate.camera_writers import SUFFIXES
+from simulate.camera.settings import CameraSettings, DropScatter
+from simulate.camera.writers import SUFFIXES
 from simulate.params import ImpactParams
 
 #: the condition of every case before its overrides (as ``wetimpact render`` defaults)
@@ -431,9 +431,9 @@ def render_matrix(out_dir: str | Path, drops: int = 2, only: Sequence[str] | Non
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m simulate.camera_matrix OUT [--drops N] [--only NAME ...]``."""
+    """``python -m simulate.camera.matrix OUT [--drops N] [--only NAME ...]``."""
     parser = argparse.ArgumentParser(
-        prog="python -m simulate.camera_matrix",
+        prog="python -m simulate.camera.matrix",
         description="Render the synthetic camera's scene-variation matrix (each nuisance "
                     "alone and in combinations) into OUT/<case>/, with truth files.")
     parser.add_argument("out", type=Path, nargs="?", help="output folder")

@@ -27,8 +27,8 @@ import cv2
 import numpy as np
 from scipy.ndimage import map_coordinates
 
-from simulate.camera_overlay import BurnIn
-from simulate.camera_settings import CameraSettings
+from simulate.camera.overlay import BurnIn
+from simulate.camera.settings import CameraSettings
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The HTML skeleton of ``report.html`` and its gallery pages: inline CSS, the per-condition
 figures embedded as data URIs, the per-drop figures linked as clickable thumbnails.
 
-Kept apart from :mod:`restitution.report` so the markup can be read (and changed) in one
+Kept apart from :mod:`restitution.report.page` so the markup can be read (and changed) in one
 place. The pages refer to nothing outside the results folder (no fonts, scripts or style
 sheets from the network), so they open the same offline or from an archive of the folder.
 

@@ -174,7 +174,7 @@ class CameraSettings:
         Draw the bridge's neck thinning to zero before rupture: the drawn neck is the
         smaller of the simulator's and the largest a liquid thread can have that long
         before pinch-off (inviscid and visco-capillary similarity laws, see
-        :meth:`simulate.camera_compose._Composer.pinch_radius_m`); the truth ``neck_px`` is
+        :meth:`simulate.camera.compose._Composer.pinch_radius_m`); the truth ``neck_px`` is
         the drawn neck. The simulator's toroidal neck is still ~0.5 R at its rupture
         height, so without this the bridge snaps while thick. Off by default so that
         closed-form test motions are drawn exactly as given; ``wetimpact render`` turns it on.

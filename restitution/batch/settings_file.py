@@ -5,7 +5,7 @@
     lost_s = 2.5e-3
     wall_row_px = 372.0
 
-    [fit]                   # restitution.fit.FitSettings (SI)
+    [fit]                   # restitution.drop.fit.FitSettings (SI)
     surface_margin_m = 3e-5
     approach_window_s = 4e-3
 
@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from restitution.errors import RestitutionError
-from restitution.fit import FitSettings
+from restitution.drop.fit import FitSettings
 from tracking.io.view import View
 from tracking.track import TrackSettings
 

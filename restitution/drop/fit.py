@@ -29,8 +29,8 @@ import pandas as pd
 from scipy.stats import t as student_t
 
 from restitution.errors import FitError
-from restitution.kinematics import Kinematics
-from restitution.uncertainty import propagate, ratio_error, window_spread
+from restitution.drop.kinematics import Kinematics
+from restitution.drop.uncertainty import propagate, ratio_error, window_spread
 from simulate.params import STANDARD_GRAVITY_M_S2
 
 #: a rise of this many surface margins above the deepest point so far marks the rebound
@@ -702,7 +702,7 @@ def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> Impact
     Parameters
     ----------
     kin : Kinematics
-        The drop in SI, from :func:`restitution.kinematics.to_physical`.
+        The drop in SI, from :func:`restitution.drop.kinematics.to_physical`.
     settings : FitSettings
         Windows and priors.
 

@@ -22,10 +22,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from restitution.batch import condition_columns as batch_condition_columns
+from restitution.batch.runner import condition_columns as batch_condition_columns
 from restitution.errors import CompareError
 from restitution.outputs import checked_numbers, parse_flag, read_csv_table, write_json, write_table
-from restitution.stats import condition_groups, no_good_drops
+from restitution.condition.stats import condition_groups, no_good_drops
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 from simulate.sweep import sticking_thickness
@@ -141,7 +141,7 @@ def condition_columns(drops: pd.DataFrame, stats: pd.DataFrame) -> list[str]:
     Returns
     -------
     list of str
-        The condition fields of drops.csv (see :func:`restitution.batch.condition_columns`)
+        The condition fields of drops.csv (see :func:`restitution.batch.runner.condition_columns`)
         that are also columns of stats.csv.
 
     Raises

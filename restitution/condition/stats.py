@@ -304,7 +304,7 @@ def write_stats(run_dir: Path, *, group_by: Sequence[str] | None = None, figures
     group_by : sequence of str, optional
         Columns to group by; default: every condition field of the drops table.
     figures : bool
-        Also write DIR/figures/stats/*.png (:func:`restitution.plots.save_stats_figures`).
+        Also write DIR/figures/stats/*.png (:func:`restitution.condition.stats_plots.save_stats_figures`).
 
     Returns
     -------
@@ -315,7 +315,7 @@ def write_stats(run_dir: Path, *, group_by: Sequence[str] | None = None, figures
     StatsError
         Bad drops table or an unknown ``group_by`` column.
     """
-    from restitution.batch import condition_columns
+    from restitution.batch.runner import condition_columns
     from restitution.outputs import write_table
 
     run_dir = Path(run_dir)
@@ -327,7 +327,7 @@ def write_stats(run_dir: Path, *, group_by: Sequence[str] | None = None, figures
     table = per_condition(drops, keys)
     files = [write_table(run_dir / "stats.csv", table)]
     if figures:
-        from restitution.plots import save_stats_figures
+        from restitution.condition.stats_plots import save_stats_figures
 
         files += save_stats_figures(table, drops, keys, run_dir / "figures" / "stats")
     return StatsRun(stats=table, drops=drops, group_by=keys, files=files)

@@ -1,10 +1,10 @@
 """Compose and render one drop from its motion: timeline -> instants -> frames + truth.
 
 The simulator gives x(t), v(t) and the bridge neck from the first contact with the film
-surface (simulator t = 0) to rupture or rest; :class:`~simulate.camera_timeline.DropTimeline`
+surface (simulator t = 0) to rupture or rest; :class:`~simulate.camera.timeline.DropTimeline`
 adds the free fall before and the flight after; here every frame is turned into the
 instants of its exposure (granule centre, bridge neck, remnants, satellite droplet, in
-pixels) for :class:`~simulate.camera_render.SceneRenderer`, and the truth table is built.
+pixels) for :class:`~simulate.camera.render.SceneRenderer`, and the truth table is built.
 
 Coordinates: pixel (0, 0)'s centre is at row 0.0, col 0.0; rows grow downward; the wall top
 is at ``camera.wall_row_px`` and the flat film surface ``layer_thickness / scale`` above it.
@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from simulate.camera_render import Instants, SceneGeometry, SceneRenderer
-from simulate.camera_settings import CameraSettings
-from simulate.camera_timeline import DropTimeline, ImpactMotion
+from simulate.camera.render import Instants, SceneGeometry, SceneRenderer
+from simulate.camera.settings import CameraSettings
+from simulate.camera.timeline import DropTimeline, ImpactMotion
 from simulate.params import STANDARD_GRAVITY_M_S2
 
 #: per-frame ground-truth columns (docs/CONTRACTS.md section 3), then the centre in mm, the

@@ -1,0 +1,1 @@
+"""Per condition: statistics, measured vs simulated, the model fit, and their figures."""
