@@ -1,10 +1,11 @@
 /* Compiled inner loop of the granule fit (tracking/granule.py).
 
-   Four functions, each the exact twin of a NumPy function in granule.py, which stays the
+   Five functions, each the exact twin of a NumPy function in granule.py, which stays the
    reference (and is used where this module was not built):
 
    sample_rays _sample_rays_numpy(): the background-normalised region of interest sampled along
                the rays (bilinear, border replicated), read straight from the camera frame;
+   ring_contrast _ring_contrast_numpy(): the inside/outside contrast of a fitted circle;
    edge_scan   the part of edge_points() after the sampling: levels, outermost half-level
                crossing per ray, the second pass for a whole outline, the film-surface cut;
    taubin      taubin_circle();
@@ -113,6 +114,50 @@ NORMALISED(u8)
 NORMALISED(u16)
 NORMALISED(float)
 
+/* The normalised frame at row y0 + fy, column x0 + fx (0 <= fy, fx <= 1; pixel (y0 + 1, x0 + 1)
+   inside the frame): bilinear, as _sample_rays_numpy() computes it. kind: 1 uint8, 2 uint16,
+   4 float32 frame. */
+static inline float bilinear(const void *frame, int kind, const float *inv, float gain, Py_ssize_t frame_cols,
+                             Py_ssize_t y0, Py_ssize_t x0, double fy, double fx)
+{
+    Py_ssize_t at = y0 * frame_cols + x0;
+    float v00, v01, v10, v11;
+    if (kind == 1) {
+        v00 = normalised_u8(frame, inv, at, gain);
+        v01 = normalised_u8(frame, inv, at + 1, gain);
+        v10 = normalised_u8(frame, inv, at + frame_cols, gain);
+        v11 = normalised_u8(frame, inv, at + frame_cols + 1, gain);
+    } else if (kind == 2) {
+        v00 = normalised_u16(frame, inv, at, gain);
+        v01 = normalised_u16(frame, inv, at + 1, gain);
+        v10 = normalised_u16(frame, inv, at + frame_cols, gain);
+        v11 = normalised_u16(frame, inv, at + frame_cols + 1, gain);
+    } else {
+        v00 = normalised_float(frame, inv, at, gain);
+        v01 = normalised_float(frame, inv, at + 1, gain);
+        v10 = normalised_float(frame, inv, at + frame_cols, gain);
+        v11 = normalised_float(frame, inv, at + frame_cols + 1, gain);
+    }
+    double top = (1.0 - fx) * v00 + fx * v01, bottom = (1.0 - fx) * v10 + fx * v11;
+    return (float)((1.0 - fy) * top + fy * bottom);
+}
+
+/* The frame's buffer in b (C-contiguous uint8, uint16 or float32 of n_px items): its kind for
+   bilinear(), or 0 with a ValueError set. */
+static int frame_kind(const Py_buffer *b, Py_ssize_t n_px, Py_ssize_t frame_rows, Py_ssize_t frame_cols)
+{
+    const char *f = b->format ? b->format : "B";
+    if (*f == '<' || *f == '=' || *f == '@')
+        f++;
+    int kind = (*f == 'B' && b->itemsize == 1) ? 1 : (*f == 'H' && b->itemsize == 2) ? 2
+             : (*f == 'f' && b->itemsize == 4) ? 4 : 0;
+    if (!kind || f[1] != '\0' || b->len != n_px * b->itemsize) {
+        PyErr_Format(PyExc_ValueError, "frame: expected %zd x %zd contiguous uint8, uint16 or float32 px", frame_rows, frame_cols);
+        return 0;
+    }
+    return kind;
+}
+
 static PyObject *sample_rays(PyObject *self, PyObject *args)
 {
     PyObject *o_frame, *o_inv, *o_drow, *o_dcol, *o_radii, *o_out;
@@ -135,15 +180,9 @@ static PyObject *sample_rays(PyObject *self, PyObject *args)
     if (PyObject_GetBuffer(o_frame, &b[0], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
         goto done;
     got = 1;
-    const char *f = b[0].format ? b[0].format : "B";
-    if (*f == '<' || *f == '=' || *f == '@')
-        f++;
-    int kind = (*f == 'B' && b[0].itemsize == 1) ? 1 : (*f == 'H' && b[0].itemsize == 2) ? 2
-             : (*f == 'f' && b[0].itemsize == 4) ? 4 : 0;
-    if (!kind || f[1] != '\0' || b[0].len != n_px * b[0].itemsize) {
-        PyErr_Format(PyExc_ValueError, "frame: expected %zd x %zd contiguous uint8, uint16 or float32 px", frame_rows, frame_cols);
+    int kind = frame_kind(&b[0], n_px, frame_rows, frame_cols);
+    if (!kind)
         goto done;
-    }
     int has_inv = o_inv != Py_None;
     if (has_inv) {
         if (add_buffer(o_inv, b, &got, "f", 4, n_px, 0, "inv_background") < 0) goto done;
@@ -169,33 +208,88 @@ static PyObject *sample_rays(PyObject *self, PyObject *args)
             Py_ssize_t y0 = (Py_ssize_t)y, x0 = (Py_ssize_t)x;
             y0 = y0 > h - 2 ? h - 2 : y0;
             x0 = x0 > w - 2 ? w - 2 : x0;
-            double fy = y - (double)y0, fx = x - (double)x0;
-            Py_ssize_t at = (r0 + y0) * frame_cols + c0 + x0;
-            float v00, v01, v10, v11;
-            if (kind == 1) {
-                v00 = normalised_u8(frame, inv, at, gain);
-                v01 = normalised_u8(frame, inv, at + 1, gain);
-                v10 = normalised_u8(frame, inv, at + frame_cols, gain);
-                v11 = normalised_u8(frame, inv, at + frame_cols + 1, gain);
-            } else if (kind == 2) {
-                v00 = normalised_u16(frame, inv, at, gain);
-                v01 = normalised_u16(frame, inv, at + 1, gain);
-                v10 = normalised_u16(frame, inv, at + frame_cols, gain);
-                v11 = normalised_u16(frame, inv, at + frame_cols + 1, gain);
-            } else {
-                v00 = normalised_float(frame, inv, at, gain);
-                v01 = normalised_float(frame, inv, at + 1, gain);
-                v10 = normalised_float(frame, inv, at + frame_cols, gain);
-                v11 = normalised_float(frame, inv, at + frame_cols + 1, gain);
-            }
-            double top = (1.0 - fx) * v00 + fx * v01, bottom = (1.0 - fx) * v10 + fx * v11;
-            out[r * n_s + s] = (float)((1.0 - fy) * top + fy * bottom);
+            out[r * n_s + s] = bilinear(frame, kind, inv, gain, frame_cols, r0 + y0, c0 + x0, y - (double)y0,
+                                        x - (double)x0);
         }
     }
     Py_END_ALLOW_THREADS
     result = Py_None;
     Py_INCREF(result);
 done:
+    for (int i = 0; i < got; i++)
+        PyBuffer_Release(&b[i]);
+    return result;
+}
+
+/* ---- ring_contrast -------------------------------------------------------------------- */
+
+/* _ring_contrast_numpy(): the upper median of the normalised frame on the outermost ring minus
+   that on the inner rings, over the samples inside the frame; NaN with fewer than min_in
+   inner or min_out outer samples there. */
+static PyObject *ring_contrast(PyObject *self, PyObject *args)
+{
+    PyObject *o_frame, *o_inv, *o_drow, *o_dcol, *o_radii;
+    Py_ssize_t frame_rows, frame_cols, n_rays, n_r, min_in, min_out;
+    float gain;
+    double cy, cx;
+    if (!PyArg_ParseTuple(args, "OnnOfddOOnOnnn", &o_frame, &frame_rows, &frame_cols, &o_inv, &gain, &cy, &cx,
+                          &o_drow, &o_dcol, &n_rays, &o_radii, &n_r, &min_in, &min_out))
+        return NULL;
+    if (frame_rows < 2 || frame_cols < 2 || frame_cols > PY_SSIZE_T_MAX / 4 / frame_rows || n_rays < 1 || n_r < 2
+        || n_rays > PY_SSIZE_T_MAX / 8 / n_r) {
+        PyErr_SetString(PyExc_ValueError, "ring_contrast: a frame of at least 2 x 2 px and two rings are needed");
+        return NULL;
+    }
+    Py_buffer b[5];
+    int got = 0;
+    PyObject *result = NULL;
+    float *inner = NULL;
+    Py_ssize_t n_px = frame_rows * frame_cols;
+    if (PyObject_GetBuffer(o_frame, &b[0], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+        goto done;
+    got = 1;
+    int kind = frame_kind(&b[0], n_px, frame_rows, frame_cols);
+    if (!kind)
+        goto done;
+    int has_inv = o_inv != Py_None;
+    if (has_inv && add_buffer(o_inv, b, &got, "f", 4, n_px, 0, "inv_background") < 0)
+        goto done;
+    int k = got;
+    if (add_buffer(o_drow, b, &got, "d", 8, n_rays, 0, "d_row") < 0) goto done;
+    if (add_buffer(o_dcol, b, &got, "d", 8, n_rays, 0, "d_col") < 0) goto done;
+    if (add_buffer(o_radii, b, &got, "d", 8, n_r, 0, "radii") < 0) goto done;
+    inner = malloc((size_t)(n_rays * n_r) * sizeof(float));
+    if (!inner) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    float *outer = inner + n_rays * (n_r - 1);
+    const void *frame = b[0].buf;
+    const float *inv = has_inv ? b[1].buf : NULL;
+    const double *d_row = b[k].buf, *d_col = b[k + 1].buf, *radii = b[k + 2].buf;
+    Py_ssize_t n_in = 0, n_out = 0;
+    double top_row = (double)(frame_rows - 1), top_col = (double)(frame_cols - 1);
+    for (Py_ssize_t r = 0; r < n_rays; r++) {
+        for (Py_ssize_t s = 0; s < n_r; s++) {
+            double y = cy + d_row[r] * radii[s], x = cx + d_col[r] * radii[s];
+            if (!(y >= 0.0 && y <= top_row && x >= 0.0 && x <= top_col))
+                continue;  /* outside the frame (or NaN): not used */
+            Py_ssize_t y0 = (Py_ssize_t)y, x0 = (Py_ssize_t)x;
+            y0 = y0 > frame_rows - 2 ? frame_rows - 2 : y0;
+            x0 = x0 > frame_cols - 2 ? frame_cols - 2 : x0;
+            float v = bilinear(frame, kind, inv, gain, frame_cols, y0, x0, y - (double)y0, x - (double)x0);
+            if (s == n_r - 1)
+                outer[n_out++] = v;
+            else
+                inner[n_in++] = v;
+        }
+    }
+    double contrast = NAN;
+    if (n_in >= min_in && n_out >= min_out && n_in > 0 && n_out > 0)
+        contrast = upper_median_f(outer, n_out) - upper_median_f(inner, n_in);
+    result = PyFloat_FromDouble(contrast);
+done:
+    free(inner);
     for (int i = 0; i < got; i++)
         PyBuffer_Release(&b[i]);
     return result;
@@ -490,6 +584,10 @@ static PyMethodDef methods[] = {
      "sample_rays(frame, frame_rows, frame_cols, inv_background_or_None, inv_gain, r0, c0, h, w, cy, cx,\n"
      "            d_row, d_col, radii_px, n_rays, n_samples, out)\n--\n\n"
      "Bilinear samples of the normalised region along the rays into out (n_rays x n_samples float32)."},
+    {"ring_contrast", ring_contrast, METH_VARARGS,
+     "ring_contrast(frame, frame_rows, frame_cols, inv_background_or_None, inv_gain, cy, cx, d_row, d_col,\n"
+     "              n_rays, radii_px, n_radii, min_inner, min_outer)\n--\n\n"
+     "Median of the normalised frame on the outermost ring minus that on the inner rings (NaN if too few in frame)."},
     {"edge_scan", edge_scan, METH_VARARGS,
      "edge_scan(prof, n_rays, n_samples, inside, d_row, d_col, ray_ids, offsets_px, radius_px, step_px,\n"
      "          centre_row, centre_col, max_row_px, full_min, k3, k4, k_out, rows_out, cols_out, ids_out)\n"

@@ -218,6 +218,63 @@ def _sample_rays(norm: np.ndarray | FrameROI, origin: tuple[float, float], centr
     return _sample_rays_numpy(np.asarray(image, np.float32), cy, cx, radii, d_row, d_col)
 
 
+def ring_contrast(frame: np.ndarray, inv_background: np.ndarray, inv_gain: float, centre: tuple[float, float],
+                  radii: np.ndarray, d_row: np.ndarray, d_col: np.ndarray, *, min_inner: int,
+                  min_outer: int) -> float:
+    """How much darker a circle's inside is than its surroundings.
+
+    Parameters
+    ----------
+    frame : ndarray
+        The camera frame (rows, cols).
+    inv_background : ndarray
+        1 / background, float32, the frame's shape.
+    inv_gain : float
+        1 / the frame's lamp gain.
+    centre : (row, col)
+        Centre of the rings in the frame, px.
+    radii : ndarray
+        Ring radii, px: the inner rings first, the outer ring last.
+    d_row, d_col : ndarray
+        Unit directions of the rays the rings are sampled on.
+    min_inner, min_outer : int
+        Fewest samples inside the frame on the inner rings and on the outer ring.
+
+    Returns
+    -------
+    float
+        Median of the normalised frame on the outer ring minus that on the inner rings
+        (fraction of the backlight; upper medians), over the samples inside the frame; NaN with
+        fewer than ``min_inner`` / ``min_outer`` of them there.
+    """
+    if (_native is not None and frame.dtype in _SAMPLED_DTYPES and frame.flags.c_contiguous
+            and inv_background.dtype == np.float32 and inv_background.flags.c_contiguous):
+        return _native.ring_contrast(frame, frame.shape[0], frame.shape[1], inv_background, inv_gain, centre[0],
+                                     centre[1], d_row, d_col, d_row.size, radii, radii.size, min_inner, min_outer)
+    return _ring_contrast_numpy(frame, inv_background, inv_gain, centre, radii, d_row, d_col, min_inner, min_outer)
+
+
+def _ring_contrast_numpy(frame: np.ndarray, inv_background: np.ndarray, inv_gain: float,
+                         centre: tuple[float, float], radii: np.ndarray, d_row: np.ndarray, d_col: np.ndarray,
+                         min_inner: int, min_outer: int) -> float:
+    """:func:`ring_contrast` in NumPy (the reference of tracking/_edgefit.c's ``ring_contrast``):
+    the rings sampled in the frame's box around them (the same bilinear samples as in the
+    whole frame: every sample used has its neighbours inside the box)."""
+    rows = centre[0] + d_row[:, None] * radii[None, :]
+    cols = centre[1] + d_col[:, None] * radii[None, :]
+    h, w = frame.shape
+    inside = (rows >= 0) & (rows <= h - 1) & (cols >= 0) & (cols <= w - 1)
+    ring_in, ring_out = inside[:, :-1], inside[:, -1]
+    if np.count_nonzero(ring_in) < max(min_inner, 1) or np.count_nonzero(ring_out) < max(min_outer, 1):
+        return math.nan
+    r0, c0 = int(rows[inside].min()), int(cols[inside].min())
+    r1, c1 = min(max(int(rows[inside].max()) + 2, r0 + 2), h), min(max(int(cols[inside].max()) + 2, c0 + 2), w)
+    r0, c0 = min(r0, r1 - 2), min(c0, c1 - 2)
+    box = FrameROI(frame, inv_background, inv_gain, r0, r1, c0, c1)
+    norm = _sample_rays_numpy(box.image, centre[0] - r0, centre[1] - c0, radii, d_row, d_col)
+    return fast_median(norm[:, -1][ring_out]) - fast_median(norm[:, :-1][ring_in])
+
+
 #: Frame dtypes the compiled sampler reads itself.
 _SAMPLED_DTYPES = (np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float32))
 

@@ -29,8 +29,8 @@ from tqdm import tqdm
 from tracking._validate import FrameAccess, check_fraction, check_positive, frame_access
 from tracking.bridge import NeckMeasurement, continues_bridge, find_rupture, measure_neck
 from tracking.errors import TrackFailure
-from tracking.granule import (SYSTEMATIC_PX, CircleFit, FrameROI, RayGrid, _sample_rays, coarse_find, fast_median,
-                              fit_granule, seed_level)
+from tracking.granule import (SYSTEMATIC_PX, CircleFit, FrameROI, RayGrid, coarse_find, fast_median, fit_granule,
+                              ring_contrast, seed_level)
 from tracking.scene import (Background, SceneLines, estimate_background, find_mirror_line, find_scene_lines,
                             sorted_median)
 
@@ -370,17 +370,11 @@ class _Loop:
         by at least ``_MIN_INSIDE_CONTRAST`` (and three noise sigmas). Edge points found on text,
         a scale bar, the film or noise lie on no such disc. Points outside the frame are not
         used; with too few left (a granule mostly outside the view) the fit is taken."""
-        radii = _RING_RADII * fit.radius_px
-        rows = fit.row_px + self.ring_d_row[:, None] * radii[None, :]
-        cols = fit.col_px + self.ring_d_col[:, None] * radii[None, :]
-        h, w = self.access.shape
-        inside = (rows >= 0) & (rows <= h - 1) & (cols >= 0) & (cols <= w - 1)
-        ring_in, ring_out = inside[:, :3], inside[:, 3]
-        if np.count_nonzero(ring_in) < 8 or np.count_nonzero(ring_out) < 4:
+        darker = ring_contrast(frame, self.inv_bg, self.frame_inv_gain(frame), (fit.row_px, fit.col_px),
+                               _RING_RADII * fit.radius_px, self.ring_d_row, self.ring_d_col, min_inner=8,
+                               min_outer=4)
+        if math.isnan(darker):
             return True
-        whole = FrameROI(frame, self.inv_bg, self.frame_inv_gain(frame), 0, h, 0, w)
-        norm = _sample_rays(whole, (0.0, 0.0), (fit.row_px, fit.col_px), radii, self.ring_d_row, self.ring_d_col)
-        darker = fast_median(norm[:, 3][ring_out]) - fast_median(norm[:, :3][ring_in])
         return darker >= max(_MIN_INSIDE_CONTRAST, 3.0 * self.noise_norm)
 
     def fit_in_film(self, frame: np.ndarray) -> tuple[CircleFit | None, FrameROI | None]:

@@ -265,3 +265,36 @@ def test_too_few_points_for_a_circle_raise_alike(n):
                 taubin_circle(rows, cols)
     finally:
         granule._native = saved
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    dtype=st.sampled_from(["uint8", "uint16", "float32"]), c_row=st.floats(-60.0, 190.0),
+    c_col=st.floats(-60.0, 180.0), radius=st.floats(3.0, 60.0), gain=st.floats(0.5, 2.0),
+    seed=st.integers(0, 2**16),
+)
+def test_ring_contrasts_agree(dtype, c_row, c_col, radius, gain, seed):
+    # The compiled inside/outside contrast against the NumPy reference, bit for bit, for circles
+    # anywhere: inside the frame, cut by its border, or outside it (NaN in both).
+    rng = np.random.default_rng(seed)
+    top = 4095 if dtype == "uint16" else 255
+    frame = rng.integers(0, top + 1, (130, 120)).astype(dtype)
+    inv_bg = (1.0 / rng.uniform(0.5 * top, top, frame.shape)).astype(np.float32)
+    grid = RayGrid.make(96, 7.0)
+    d_row, d_col = np.ascontiguousarray(grid.d_row[::6]), np.ascontiguousarray(grid.d_col[::6])
+    radii = np.array([0.35, 0.55, 0.75, 1.3]) * radius
+    args = (frame, inv_bg, np.float32(gain), (c_row, c_col), radii, d_row, d_col)
+    native = granule.ring_contrast(*args, min_inner=8, min_outer=4)
+    reference = granule._ring_contrast_numpy(*args, 8, 4)
+    np.testing.assert_array_equal(native, reference)
+
+
+def test_ring_contrast_of_a_dark_disc_is_its_depth():
+    # A disc at 0.4 of the backlight: the inner rings read 0.4, the outer ring 1.0.
+    image = _disc_roi((60.0, 55.0), 25.0, blur=0.5) * 0.6 + 0.4
+    inv_bg = np.ones(image.shape, np.float32)
+    grid = RayGrid.make(96, 7.0)
+    radii = np.array([0.35, 0.55, 0.75, 1.3]) * 25.0
+    contrast = granule.ring_contrast(image, inv_bg, 1.0, (60.0, 55.0), radii, grid.d_row, grid.d_col,
+                                     min_inner=8, min_outer=4)
+    assert contrast == pytest.approx(0.6, abs=1e-6)
