@@ -142,19 +142,27 @@ static inline float bilinear(const void *frame, int kind, const float *inv, floa
     return (float)((1.0 - fy) * top + fy * bottom);
 }
 
-/* The frame's buffer in b (C-contiguous uint8, uint16 or float32 of n_px items): its kind for
-   bilinear(), or 0 with a ValueError set. */
-static int frame_kind(const Py_buffer *b, Py_ssize_t n_px, Py_ssize_t frame_rows, Py_ssize_t frame_cols)
+/* The frame (C-contiguous uint8, uint16 or float32, frame_rows x frame_cols) into b[0] and the
+   inverse background (float32, same size; unless o_inv is None) into b[1], counted in *got:
+   the frame's kind for bilinear(), or 0 with a ValueError set. */
+static int frame_buffers(PyObject *o_frame, PyObject *o_inv, Py_buffer *b, int *got, Py_ssize_t frame_rows,
+                         Py_ssize_t frame_cols)
 {
-    const char *f = b->format ? b->format : "B";
+    Py_ssize_t n_px = frame_rows * frame_cols;
+    if (PyObject_GetBuffer(o_frame, &b[0], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+        return 0;
+    *got = 1;
+    const char *f = b[0].format ? b[0].format : "B";
     if (*f == '<' || *f == '=' || *f == '@')
         f++;
-    int kind = (*f == 'B' && b->itemsize == 1) ? 1 : (*f == 'H' && b->itemsize == 2) ? 2
-             : (*f == 'f' && b->itemsize == 4) ? 4 : 0;
-    if (!kind || f[1] != '\0' || b->len != n_px * b->itemsize) {
+    int kind = (*f == 'B' && b[0].itemsize == 1) ? 1 : (*f == 'H' && b[0].itemsize == 2) ? 2
+             : (*f == 'f' && b[0].itemsize == 4) ? 4 : 0;
+    if (!kind || f[1] != '\0' || b[0].len != n_px * b[0].itemsize) {
         PyErr_Format(PyExc_ValueError, "frame: expected %zd x %zd contiguous uint8, uint16 or float32 px", frame_rows, frame_cols);
         return 0;
     }
+    if (o_inv != Py_None && add_buffer(o_inv, b, got, "f", 4, n_px, 0, "inv_background") < 0)
+        return 0;
     return kind;
 }
 
@@ -176,17 +184,10 @@ static PyObject *sample_rays(PyObject *self, PyObject *args)
     Py_buffer b[6];
     int got = 0;
     PyObject *result = NULL;
-    Py_ssize_t n_px = frame_rows * frame_cols;
-    if (PyObject_GetBuffer(o_frame, &b[0], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
-        goto done;
-    got = 1;
-    int kind = frame_kind(&b[0], n_px, frame_rows, frame_cols);
+    int kind = frame_buffers(o_frame, o_inv, b, &got, frame_rows, frame_cols);
     if (!kind)
         goto done;
     int has_inv = o_inv != Py_None;
-    if (has_inv) {
-        if (add_buffer(o_inv, b, &got, "f", 4, n_px, 0, "inv_background") < 0) goto done;
-    }
     int k = got;
     if (add_buffer(o_drow, b, &got, "d", 8, n_rays, 0, "d_row") < 0) goto done;
     if (add_buffer(o_dcol, b, &got, "d", 8, n_rays, 0, "d_col") < 0) goto done;
@@ -244,16 +245,10 @@ static PyObject *ring_contrast(PyObject *self, PyObject *args)
     int got = 0;
     PyObject *result = NULL;
     float *inner = NULL;
-    Py_ssize_t n_px = frame_rows * frame_cols;
-    if (PyObject_GetBuffer(o_frame, &b[0], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
-        goto done;
-    got = 1;
-    int kind = frame_kind(&b[0], n_px, frame_rows, frame_cols);
+    int kind = frame_buffers(o_frame, o_inv, b, &got, frame_rows, frame_cols);
     if (!kind)
         goto done;
     int has_inv = o_inv != Py_None;
-    if (has_inv && add_buffer(o_inv, b, &got, "f", 4, n_px, 0, "inv_background") < 0)
-        goto done;
     int k = got;
     if (add_buffer(o_drow, b, &got, "d", 8, n_rays, 0, "d_row") < 0) goto done;
     if (add_buffer(o_dcol, b, &got, "d", 8, n_rays, 0, "d_col") < 0) goto done;
