@@ -84,24 +84,6 @@ class SceneLines:
         return self.wall_row_px + math.tan(self.tilt_rad) * (col_px - self.col_ref_px)
 
 
-def frame_gain(frame: np.ndarray, background: np.ndarray) -> float:
-    """Illumination gain of one frame against the background (1.0 = same lamp brightness).
-
-    Parameters
-    ----------
-    frame, background : ndarray, (rows, cols)
-        Frame and background in camera units (a region of interest of both works too).
-
-    Returns
-    -------
-    float
-        Ratio of the frames' bright levels (their 75th percentiles on a 4-px grid).
-    """
-    ref = float(np.percentile(background[::4, ::4], _GAIN_PERCENTILE))
-    cur = float(np.percentile(frame[::4, ::4], _GAIN_PERCENTILE))
-    return cur / ref if ref > 0 else 1.0
-
-
 def estimate_background(frames: np.ndarray | Sequence[np.ndarray]) -> Background:
     """Background of the empty scene from frames spread over the recording.
 
