@@ -9,3 +9,7 @@ from __future__ import annotations
 
 class SimulationError(RuntimeError):
     """Misuse of the simulator that is not a bad parameter value (e.g. an inconsistent setup)."""
+
+
+class ParamFileError(ValueError):
+    """A parameter file that cannot be read: its message names the file and the problem."""

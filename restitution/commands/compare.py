@@ -80,7 +80,8 @@ def compare(run_dir: Path, params_file: Path | None, rupture: str, fit_names: tu
         write_compare,
     )
     from restitution.errors import CompareError
-    from restitution.condition.model_fit import load_params_file, validate_fit_names
+    from restitution.condition.model_fit import validate_fit_names
+    from simulate.param_file import load_params_file
     from simulate.params import ImpactParams
 
     from simulate.models import parse_model_names

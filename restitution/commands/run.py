@@ -102,7 +102,8 @@ def _any_drop_ok(drops_file: Path) -> bool:
 
 def _check_compare_options(params_file: Path | None, fit_names: tuple[str, ...]) -> None:
     """Fail on a bad --params file or --fit name now, as `wetimpact compare` would later."""
-    from restitution.condition.model_fit import load_params_file, validate_fit_names
+    from restitution.condition.model_fit import validate_fit_names
+    from simulate.param_file import load_params_file
 
     try:
         if fit_names:

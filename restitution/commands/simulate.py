@@ -149,7 +149,7 @@ def _explicit_changes(ctx: click.Context,
 
 
 def _load_params_file(path: Path) -> Any:
-    from restitution.condition.model_fit import load_params_file
+    from simulate.param_file import load_params_file
 
     try:
         return load_params_file(path)

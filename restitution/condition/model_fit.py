@@ -21,7 +21,6 @@ fit within the measurement errors (it never shrinks them).
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -35,6 +34,7 @@ from restitution.condition.compare import Simulator, params_for_condition
 from restitution.errors import CompareError
 from restitution.outputs import write_json
 from simulate.integrate import simulate_impact
+from simulate.param_file import params_document
 from simulate.params import ImpactParams
 
 #: z value of the 95 % two-sided interval used to turn stats.csv's CI into a standard error
@@ -45,10 +45,6 @@ MIN_SIGMA_E_N = 0.005
 
 #: floor of the rupture-height standard error, mm (about half a pixel at 0.025 mm/px)
 MIN_SIGMA_RUPTURE_MM = 0.0125
-
-#: version tag of the parameter file written by :func:`write_fitted_params`
-PARAMS_FILE_FORMAT = "wetimpact-params-1"
-
 
 @dataclass(frozen=True)
 class FitParameter:
@@ -320,46 +316,7 @@ def write_fitted_params(path: str | Path, fit: ModelFit) -> Path:
     -------
     Path
     """
-    return write_json(Path(path), {"format": PARAMS_FILE_FORMAT, "params": fit.params.flat(),
-                                   "fit": fit.as_dict()})
-
-
-def load_params_file(path: str | Path) -> ImpactParams:
-    """Read a parameter file written by :func:`write_fitted_params` (or by hand).
-
-    The file is JSON with ``"format": "wetimpact-params-1"`` and ``"params"``: a flat
-    mapping of :meth:`ImpactParams.flat` names to SI values; names left out keep the paper's
-    defaults.
-
-    Parameters
-    ----------
-    path : str or Path
-
-    Returns
-    -------
-    ImpactParams
-
-    Raises
-    ------
-    ValueError
-        Naming the file and the problem (unreadable, wrong format, bad parameter).
-    """
-    path = Path(path)
-    try:
-        content = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: not a readable JSON parameter file ({exc})") from exc
-    if not isinstance(content, dict) or content.get("format") != PARAMS_FILE_FORMAT \
-            or not isinstance(content.get("params"), dict):
-        raise ValueError(f"{path}: not a wetimpact parameter file (needs \"format\": "
-                         f"\"{PARAMS_FILE_FORMAT}\" and a \"params\" mapping)")
-    flat = dict(content["params"])
-    if "disabled_forces" in flat:
-        flat["disabled_forces"] = frozenset(flat["disabled_forces"] or ())
-    try:
-        return ImpactParams.paper_default().replace(**flat)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{path}: {exc}") from exc
+    return write_json(Path(path), {**params_document(fit.params), "fit": fit.as_dict()})
 
 
 # ---------------------------------------------------------------------------------------

@@ -21,10 +21,10 @@ from restitution.condition.model_fit import (
     FITTABLE,
     Z_95,
     fit_model,
-    load_params_file,
     validate_fit_names,
     write_fitted_params,
 )
+from simulate.param_file import load_params_file
 from simulate.params import ImpactParams
 
 LAYERS_MM = (0.1, 0.2, 0.4, 0.8)

@@ -10,8 +10,8 @@ import pytest
 from click.testing import CliRunner
 
 from restitution.cli import main
-from restitution.condition.model_fit import PARAMS_FILE_FORMAT
 from simulate.integrate import simulate_impact
+from simulate.param_file import PARAMS_FILE_FORMAT
 from simulate.params import ImpactParams
 from simulate.sweep import sticking_thickness
 
