@@ -22,6 +22,7 @@ the result).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -161,6 +162,13 @@ def _crossing_time(params: np.ndarray, t_ref: float, x_m: float, near_s: float) 
     return float(roots[np.argmin(np.abs(roots - near_s))])
 
 
+@lru_cache(maxsize=256)
+def _one_sigma_quantile(dof: int) -> float:
+    """Student-t quantile of one sigma (0.8413) for ``dof`` degrees of freedom (scipy's ppf
+    costs ~0.3 ms a call; a drop's fits ask for the same few values over and over)."""
+    return float(student_t.ppf(_ONE_SIGMA, dof))
+
+
 def fit_flight(
     t_s: np.ndarray, x_m: np.ndarray, x_err_m: np.ndarray, *, t_ref_s: float, settings: FitSettings,
     what: str = "free-flight",
@@ -225,7 +233,7 @@ def fit_flight(
     if used.sum() < settings.min_frames:
         raise FitError(f"{int(used.sum())} {what} left after outlier rejection: fewer than the "
                        f"{settings.min_frames} needed")
-    widen = float(student_t.ppf(_ONE_SIGMA, max(int(used.sum()) - 2, 1)))
+    widen = _one_sigma_quantile(max(int(used.sum()) - 2, 1))
     a_w = np.vstack([design[used] / (sigma * widen), prior_row])
     cov = np.linalg.inv(a_w.T @ a_w)
     return FlightFit(
@@ -351,19 +359,41 @@ class ImpactFit:
         }
 
 
-def _flying(table: pd.DataFrame, margin_m: float) -> np.ndarray:
+@dataclass(frozen=True)
+class _Columns:
+    """The kinematics table's columns the fits read, as NumPy arrays: read once per drop
+    (:func:`fit_impact` repeats the fit over the window variants)."""
+
+    t: np.ndarray  # s
+    x: np.ndarray  # m
+    err: np.ndarray  # m
+    frame: np.ndarray
+    clean: np.ndarray  # quality "ok"
+    moving_freely: np.ndarray  # no bridge, not in the film, not touching the wall
+    bridge: np.ndarray
+
+    @classmethod
+    def of(cls, table: pd.DataFrame) -> _Columns:
+        bridge = table["bridge"].to_numpy(bool)
+        return cls(
+            t=table["t_s"].to_numpy(), x=table["x_m"].to_numpy(), err=table["x_err_m"].to_numpy(),
+            frame=table["frame"].to_numpy(), clean=table["quality"].to_numpy() == "ok",
+            moving_freely=~bridge & ~table["in_film"].to_numpy(bool) & ~table["touching_wall"].to_numpy(bool),
+            bridge=bridge,
+        )
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def _flying(cols: _Columns, margin_m: float) -> np.ndarray:
     """Mask of frames in free flight above the surface margin (no bridge, film or wall contact)."""
-    return (
-        ~table["bridge"].to_numpy()
-        & ~table["in_film"].to_numpy()
-        & ~table["touching_wall"].to_numpy()
-        & (table["x_m"].to_numpy() < -margin_m)
-    )
+    return cols.moving_freely & (cols.x < -margin_m)
 
 
-def _free(table: pd.DataFrame, margin_m: float) -> np.ndarray:
+def _free(cols: _Columns, margin_m: float) -> np.ndarray:
     """Mask of frames in free flight above the surface margin with a clean edge."""
-    return (table["quality"].to_numpy() == "ok") & _flying(table, margin_m)
+    return cols.clean & _flying(cols, margin_m)
 
 
 def _leading_run(free: np.ndarray, start: int, flying: np.ndarray | None = None) -> np.ndarray:
@@ -378,10 +408,9 @@ def _leading_run(free: np.ndarray, start: int, flying: np.ndarray | None = None)
     return run[free[run]]
 
 
-def _rupture_from_bridge(table: pd.DataFrame, free: np.ndarray, after: int) -> tuple[float, float]:
+def _rupture_from_bridge(cols: _Columns, free: np.ndarray, after: int) -> tuple[float, float]:
     """Rupture instant from the bridge flags when the tracker gave none: NaN when none is seen."""
-    bridge = table["bridge"].to_numpy()
-    t = table["t_s"].to_numpy()
+    bridge, t = cols.bridge, cols.t
     bridged = np.flatnonzero(bridge[after:]) + after
     if bridged.size == 0:
         return np.nan, np.nan
@@ -406,12 +435,10 @@ def _impact_index(x: np.ndarray, margin_m: float) -> int:
     raise FitError("the granule never reaches the film surface / wall in this recording")
 
 
-def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
-    table = kin.table
-    t = table["t_s"].to_numpy()
-    x = table["x_m"].to_numpy()
-    free = _free(table, s.surface_margin_m)
-    flying = _flying(table, s.surface_margin_m)
+def _select_windows(kin: Kinematics, cols: _Columns, s: FitSettings) -> _Windows:
+    t, x = cols.t, cols.x
+    free = _free(cols, s.surface_margin_m)
+    flying = _flying(cols, s.surface_margin_m)
     first_reach = _impact_index(x, s.surface_margin_m)
     approach = np.flatnonzero(free[:first_reach])
     if approach.size == 0:
@@ -426,15 +453,15 @@ def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
         return _Windows(approach, _limit(rebound, t, s.rebound_window_s), np.nan, np.nan, "wall_release")
     rupture_t, rupture_err, source = kin.rupture_t_s, kin.rupture_t_err_s, "tracker"
     if not np.isfinite(rupture_t):
-        (rupture_t, rupture_err), source = _rupture_from_bridge(table, free, first_reach), "bridge_flags"
+        (rupture_t, rupture_err), source = _rupture_from_bridge(cols, free, first_reach), "bridge_flags"
     if not np.isfinite(rupture_t):
-        (rupture_t, rupture_err), source = _rupture_from_kinematics(kin, free, first_reach, s), "kinematics"
+        (rupture_t, rupture_err), source = _rupture_from_kinematics(cols, free, first_reach, s), "kinematics"
     if not np.isfinite(rupture_t):
-        _require_rest(table, s)
+        _require_rest(cols, s)
         return _Windows(approach, np.array([], dtype=int), np.nan, np.nan, "")
     after = np.flatnonzero(free & (t > rupture_t))
     if after.size == 0:
-        if _at_rest(table, s):  # a "rupture" of a granule resting in the film: it stuck
+        if _at_rest(cols, s):  # a "rupture" of a granule resting in the film: it stuck
             return _Windows(approach, np.array([], dtype=int), np.nan, np.nan, "")
         raise FitError(f"no free-flight frames after the rupture at {rupture_t * 1e3:.3f} ms")
     rebound = _leading_run(free, int(after[0]), flying)
@@ -446,7 +473,7 @@ def _select_windows(kin: Kinematics, s: FitSettings) -> _Windows:
     return _Windows(approach, _limit(rebound, t, s.rebound_window_s), rupture_t, err, source)
 
 
-def _rupture_from_kinematics(kin: Kinematics, free: np.ndarray, first_reach: int,
+def _rupture_from_kinematics(cols: _Columns, free: np.ndarray, first_reach: int,
                              s: FitSettings) -> tuple[float, float]:
     """Rupture instant from the kinematics when no bridge was seen: the start of free flight.
 
@@ -457,7 +484,7 @@ def _rupture_from_kinematics(kin: Kinematics, free: np.ndarray, first_reach: int
     does not is still pulled by the bridge; the rupture is put halfway between it and the
     next frame.
     """
-    t, x, err = _columns(kin, np.arange(len(kin.table)))
+    t, x, err = cols.t, cols.x, cols.err
     after = np.flatnonzero(free[first_reach + 1:]) + first_reach + 1
     if after.size == 0:
         return np.nan, np.nan
@@ -486,12 +513,11 @@ def _rupture_from_kinematics(kin: Kinematics, free: np.ndarray, first_reach: int
     return 0.5 * (before + t[run[k]]), (t[run[k]] - before) / np.sqrt(12.0)
 
 
-def _rest_speed(table: pd.DataFrame, s: FitSettings) -> tuple[float, int]:
+def _rest_speed(cols: _Columns, s: FitSettings) -> tuple[float, int]:
     """Speed of the granule over the end of the track (the slope of a straight line through
     ``x(t)`` over the last ``rest_window_s``, at least the last 3 frames: a rule in time that
     holds from 1000 to 50000 fps), m/s, and the number of frames it used."""
-    t = table["t_s"].to_numpy()
-    x = table["x_m"].to_numpy()
+    t, x = cols.t, cols.x
     tail = np.flatnonzero(t >= t[-1] - s.rest_window_s)
     if tail.size < 3:
         tail = np.arange(max(len(t) - 3, 0), len(t))
@@ -501,19 +527,19 @@ def _rest_speed(table: pd.DataFrame, s: FitSettings) -> tuple[float, int]:
     return float(abs(slope)), int(tail.size)
 
 
-def _at_rest(table: pd.DataFrame, s: FitSettings) -> bool:
+def _at_rest(cols: _Columns, s: FitSettings) -> bool:
     """Whether the track ends with the granule at rest (speed below ``rest_speed_m_s``)."""
-    speed, _ = _rest_speed(table, s)
+    speed, _ = _rest_speed(cols, s)
     return speed < s.rest_speed_m_s
 
 
-def _require_rest(table: pd.DataFrame, s: FitSettings) -> None:
+def _require_rest(cols: _Columns, s: FitSettings) -> None:
     """A drop without rupture is stuck only if the track ends with the granule at rest."""
-    if not _at_rest(table, s):
-        speed, n = _rest_speed(table, s)
+    if not _at_rest(cols, s):
+        speed, n = _rest_speed(cols, s)
         raise FitError(
             f"no bridge rupture seen, but the granule is not at rest where the track ends "
-            f"(frame {int(table['frame'].iloc[-1])}, |v| = {speed:.3f} m/s over its last {n} frames): "
+            f"(frame {int(cols.frame[-1])}, |v| = {speed:.3f} m/s over its last {n} frames): "
             "the recording or the track ends too early to tell a rebound from sticking"
         )
 
@@ -522,9 +548,8 @@ def _limit(rebound: np.ndarray, t: np.ndarray, window_s: float) -> np.ndarray:
     return rebound[t[rebound] <= t[rebound[0]] + window_s]
 
 
-def _columns(kin: Kinematics, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    table = kin.table
-    return (table["t_s"].to_numpy()[idx], table["x_m"].to_numpy()[idx], table["x_err_m"].to_numpy()[idx])
+def _columns(cols: _Columns, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return cols.t[idx], cols.x[idx], cols.err[idx]
 
 
 #: Impact speeds a granule dropped in a lab can have, m/s: outside, the scale or the fps is in
@@ -558,11 +583,11 @@ def _contact(fit: FlightFit) -> tuple[float, float, float]:
     return tc, speed(fit.params), propagate(speed, fit.params, fit.cov)
 
 
-def _fit_once(kin: Kinematics, s: FitSettings, accelerations: bool = True) -> ImpactFit:
+def _fit_once(kin: Kinematics, cols: _Columns, s: FitSettings, accelerations: bool = True) -> ImpactFit:
     """One fit of the drop with one set of windows (fit_impact repeats it over the variants,
     which need only e_n: ``accelerations`` False skips the prior-free fits)."""
-    win = _select_windows(kin, s)
-    t, x, err = _columns(kin, win.approach)
+    win = _select_windows(kin, cols, s)
+    t, x, err = _columns(cols, win.approach)
     approach = fit_flight(t, x, err, t_ref_s=float(t[-1]), settings=s,
                           what="frames of free flight before the impact")
     a_app, a_app_err = (free_acceleration(t, x, err, approach.used, approach.t_ref_s)
@@ -579,7 +604,7 @@ def _fit_once(kin: Kinematics, s: FitSettings, accelerations: bool = True) -> Im
     )
     if win.rebound.size == 0:
         return stuck
-    t, x, err = _columns(kin, win.rebound)
+    t, x, err = _columns(cols, win.rebound)
     rebound = fit_flight(t, x, err, t_ref_s=float(t[0]), settings=s,
                          what="frames of free flight after the rupture / release")
     a_reb, a_reb_err = (free_acceleration(t, x, err, rebound.used, rebound.t_ref_s)
@@ -602,7 +627,7 @@ def _fit_once(kin: Kinematics, s: FitSettings, accelerations: bool = True) -> Im
             rebound.params[2] * win.rupture_t_err_s,
         ))
         height = float(-rebound.position(t_release))
-    if not kin.dry and np.isfinite(v_r) and v_r < s.rest_speed_m_s and _at_rest(kin.table, s):
+    if not kin.dry and np.isfinite(v_r) and v_r < s.rest_speed_m_s and _at_rest(cols, s):
         return stuck  # the bridge let go of a granule at rest: it falls back and sticks
     if not (np.isfinite(v_r) and v_r > 0):
         raise FitError("the rebound fit does not move upward at the rupture / loss of contact")
@@ -715,16 +740,17 @@ def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> Impact
         :attr:`FitSettings.margin_factor`; a change of more than 3x the fit's error (and 0.01)
         is also reported in ``warning``.
     """
+    cols = _Columns.of(kin.table)
     try:
-        nominal = _with_gravity_check(_with_scale_error(_fit_once(kin, settings), kin), settings)
+        nominal = _with_gravity_check(_with_scale_error(_fit_once(kin, cols, settings), kin), settings)
     except FitError as exc:
-        return ImpactFit.failed("; ".join(m for m in (str(exc), _approach_gravity_hint(kin, settings)) if m))
+        return ImpactFit.failed("; ".join(m for m in (str(exc), _approach_gravity_hint(cols, settings)) if m))
     if nominal.stuck:
         return nominal
     values = []
     for variant in _variants(settings):
         try:
-            values.append(_fit_once(kin, variant, accelerations=False).e_n)
+            values.append(_fit_once(kin, cols, variant, accelerations=False).e_n)
         except FitError:
             continue
     spread = window_spread(nominal.e_n, values)
@@ -744,20 +770,19 @@ _WINDOW_WARNING_FACTOR = 3.0
 _WINDOW_WARNING_MIN = 0.01
 
 
-def _approach_gravity_hint(kin: Kinematics, s: FitSettings) -> str:
+def _approach_gravity_hint(cols: _Columns, s: FitSettings) -> str:
     """For a drop that could not be fitted: the gravity warning of its approach, if the frames
     before the impact fall at something else than g (a wrong fps makes both the free flight and
     the rules in time fail; the warning names the likely fps)."""
-    table = kin.table
-    x = table["x_m"].to_numpy()
+    x = cols.x
     try:
         first_reach = _impact_index(x, s.surface_margin_m)
     except FitError:
         first_reach = len(x)
-    frames = np.flatnonzero(_free(table, s.surface_margin_m)[:first_reach])
+    frames = np.flatnonzero(_free(cols, s.surface_margin_m)[:first_reach])
     if frames.size < 4:
         return ""
-    t, xs, err = _columns(kin, frames)
+    t, xs, err = _columns(cols, frames)
     a, a_err = free_acceleration(t, xs, err, np.ones(frames.size, bool), float(t[-1]))
     return gravity_warning("approach", a, a_err, s.gravity_m_s2)
 
