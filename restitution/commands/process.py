@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import click
 
-from restitution.commands._options import POSITIVE
+from restitution.commands._options import jobs_option, out_dir_option, progress_option, scale_options
 from restitution.commands._scene import scene_options, scene_settings
 
 if TYPE_CHECKING:
@@ -16,27 +16,15 @@ if TYPE_CHECKING:
 
 @click.command(short_help="Track and fit every recording: e_n per drop -> drops.csv.")
 @click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Output folder DIR (drops.csv, drops.parquet, tracks/, figures/, run.json).")
-@click.option("--fps", type=POSITIVE, default=None,
-              help="Camera frame rate in Hz for every recording; overrides headers and sidecars "
-                   "[default: the sidecar, experiment.json or the camera header; an AVI/MP4's "
-                   "playback rate is never used].")
-@click.option("--mm-per-px", type=POSITIVE, default=None,
-              help="Image scale in mm per pixel [default: the sidecar / experiment.json, else "
-                   "calibrated from the granule diameter].")
-@click.option("--diameter-mm", type=POSITIVE, default=None,
-              help="Granule diameter in mm, for the scale calibration; overrides sidecars "
-                   "[default: granule_diameter_mm of the sidecar / experiment.json].")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Recordings processed in parallel (local processes).")
+@out_dir_option("drops.csv, drops.parquet, tracks/, figures/, run.json")
+@scale_options
+@jobs_option("Recordings processed")
 @click.option("--scheduler", metavar="ADDRESS", default=None,
               help="Run the same tasks on a dask.distributed scheduler (e.g. tcp://host:8786) "
                    "instead of local processes; needs the 'dask' extra and a shared file system.")
 @click.option("--no-figures", is_flag=True, help="Skip the per-drop v(x) and overlay PNGs.")
 @scene_options
-@click.option("--progress/--no-progress", default=None,
-              help="Progress bars on stderr (default: only when stderr is a terminal).")
+@progress_option
 def process(paths: tuple[Path, ...], out_dir: Path, fps: float | None, mm_per_px: float | None,
             diameter_mm: float | None, jobs: int, scheduler: str | None, no_figures: bool,
             progress: bool | None, **scene: object) -> None:

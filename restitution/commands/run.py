@@ -7,9 +7,19 @@ from pathlib import Path
 
 import click
 
-from restitution.commands._options import POSITIVE
+from restitution.commands._options import (
+    check_fit_names,
+    drop_figures_option,
+    fit_names_option,
+    jobs_option,
+    load_params_option,
+    out_dir_option,
+    params_option,
+    progress_option,
+    scale_options,
+)
 from restitution.commands._scene import scene_options
-from restitution.commands.compare import DEFAULT_DROP_FIGURES, compare
+from restitution.commands.compare import compare
 from restitution.commands.process import process
 from restitution.commands.report import report
 from restitution.commands.stats import stats
@@ -17,28 +27,14 @@ from restitution.commands.stats import stats
 
 @click.command(short_help="process -> stats -> compare -> report in one go.")
 @click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Results folder DIR (drops.csv, stats.csv, compare.csv, report.html, ...).")
-@click.option("--fps", type=POSITIVE, default=None,
-              help="Camera frame rate in Hz for every recording; overrides headers and sidecars "
-                   "[default: sidecar / experiment.json / header].")
-@click.option("--mm-per-px", type=POSITIVE, default=None, help="Image scale in mm per pixel [default: sidecar, else "
-              "calibrated from the granule diameter].")
-@click.option("--diameter-mm", type=POSITIVE, default=None,
-              help="Granule diameter in mm, for the scale calibration; overrides sidecars "
-                   "[default: granule_diameter_mm of the sidecar / experiment.json].")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Recordings processed in parallel (local processes).")
-@click.option("--params", "params_file",
-              type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              default=None, help="Model parameter file for compare (see `wetimpact compare`).")
-@click.option("--fit", "fit_names", multiple=True, metavar="NAME",
-              help="Fit this open model parameter in compare (repeatable; see `wetimpact compare`).")
-@click.option("--drop-figures", type=click.IntRange(min=0), default=DEFAULT_DROP_FIGURES,
-              show_default=True, help="Drops per condition drawn over their simulation.")
+@out_dir_option("drops.csv, stats.csv, compare.csv, report.html, ...")
+@scale_options
+@jobs_option("Recordings processed")
+@params_option("for compare's simulations")
+@fit_names_option("compare then simulates the fitted model")
+@drop_figures_option
 @scene_options
-@click.option("--progress/--no-progress", default=None,
-              help="Progress bars on stderr (default: only when stderr is a terminal).")
+@progress_option
 @click.pass_context
 def run(ctx: click.Context, paths: tuple[Path, ...], out_dir: Path, fps: float | None,
         mm_per_px: float | None, diameter_mm: float | None, jobs: int, params_file: Path | None,
@@ -102,16 +98,6 @@ def _any_drop_ok(drops_file: Path) -> bool:
 
 def _check_compare_options(params_file: Path | None, fit_names: tuple[str, ...]) -> None:
     """Fail on a bad --params file or --fit name now, as `wetimpact compare` would later."""
-    from restitution.condition.model_fit import validate_fit_names
-    from simulate.param_file import load_params_file
-
-    try:
-        if fit_names:
-            validate_fit_names(fit_names)
-    except ValueError as exc:
-        raise click.BadParameter(str(exc), param_hint="--fit") from exc
+    check_fit_names(fit_names)
     if params_file is not None:
-        try:
-            load_params_file(params_file)
-        except ValueError as exc:
-            raise click.BadParameter(str(exc), param_hint="--params") from exc
+        load_params_option(params_file)

@@ -7,26 +7,21 @@ from typing import Any
 
 import click
 
-from restitution.commands._options import POSITIVE
+from restitution.commands._options import fps_option, jobs_option, out_dir_option, progress_option
 from restitution.commands._scene import scene_options, scene_settings
 
 
 @click.command(short_help="Track only: per-frame tables in pixels and seconds, no scale or fit.")
 @click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Output folder DIR (tracks/<video>.csv, track_summary.csv).")
-@click.option("--fps", type=POSITIVE, default=None,
-              help="Camera frame rate in Hz for every recording [default: the sidecar, experiment.json, "
-                   "conditions.csv or camera header; an AVI/MP4's playback rate is never used].")
+@out_dir_option("tracks/<video>.csv, track_summary.csv")
+@fps_option("the sidecar, experiment.json, conditions.csv or camera header")
 @click.option("--neck", is_flag=True,
               help="The recordings show a liquid column without a granule (a filament thinning between "
                    "plates, a coalescence neck): measure its narrowest width in every frame inside the "
                    "view (neck_px, neck_row_px, connected) instead of tracking a granule.")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Recordings tracked in parallel (local processes).")
+@jobs_option("Recordings tracked")
 @scene_options
-@click.option("--progress/--no-progress", default=None,
-              help="Progress bar on stderr (default: only when stderr is a terminal).")
+@progress_option
 def track(paths: tuple[Path, ...], out_dir: Path, fps: float | None, neck: bool, jobs: int,
           progress: bool | None, **scene: Any) -> None:
     """Track every recording in PATH... without a scale or a fit.

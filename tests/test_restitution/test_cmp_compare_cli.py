@@ -102,4 +102,6 @@ def test_errors_are_messages_not_tracebacks(tmp_path: Path) -> None:
     bad = tmp_path / "params.json"
     bad.write_text("[]")
     outcome = _invoke(str(tmp_path), "--params", str(bad))
-    assert outcome.exit_code == 1
+    # refused as a bad option value before any table is read (drops.csv is missing here)
+    assert outcome.exit_code == 2 and "not a wetimpact parameter file" in outcome.output
+    assert "drops.csv" not in outcome.output
