@@ -49,12 +49,15 @@ class LazyGroup(click.Group):
     def invoke(self, ctx: click.Context) -> Any:
         """Run the sub-command; an error nobody anticipated becomes one line, not a traceback.
 
-        Expected problems are ClickExceptions raised by the commands. Anything else is a bug:
-        it is reported in one line that says so, and ``-vv`` shows the traceback.
+        Expected problems are ClickExceptions raised by the commands. A reader that closed
+        the pipe (``wetimpact simulate | head -1``) is no problem either: click ends quietly
+        (exit status 1). Anything else is a bug: it is reported in one line that says so, and
+        ``-vv`` shows the traceback.
         """
         try:
             return super().invoke(ctx)
-        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort):
+        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort,
+                BrokenPipeError):
             raise
         except Exception as exc:
             if ctx.meta.get(VERBOSITY_KEY, 0) >= 2:

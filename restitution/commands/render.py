@@ -6,26 +6,27 @@ from pathlib import Path
 
 import click
 
-from restitution.commands._options import NON_NEGATIVE, POSITIVE
+from restitution.commands._model_options import PHYSICAL, si_values
+from restitution.commands._options import (
+    NON_NEGATIVE,
+    POSITIVE,
+    jobs_option,
+    out_dir_option,
+    progress_option,
+    renamed_option,
+    stack,
+)
+
+#: the model options of one rendered condition (the others keep the paper's values)
+CONDITION = ("layer-um", "viscosity-mpas", "surface-tension-mn-m", "velocity-m-s",
+             "rupture-height-mm", "alpha-d")
 
 
 @click.command(short_help="Synthetic recordings of one condition, with ground truth.")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Output folder DIR for drop_000.avi ..., sidecars, truth and experiment.json.")
+@out_dir_option("drop_000.avi ..., sidecars, ground truth, experiment.json")
 @click.option("-n", "--drops", type=click.IntRange(min=1), default=50, show_default=True,
               help="Number of drops of this condition.")
-@click.option("--layer-um", type=NON_NEGATIVE, default=200.0, show_default=True,
-              help="Film thickness in um; 0 renders a dry wall.")
-@click.option("--viscosity-mpas", type=POSITIVE, default=4.5, show_default=True,
-              help="Liquid viscosity in mPa s.")
-@click.option("--surface-tension-mn-m", type=POSITIVE, default=43.6, show_default=True,
-              help="Liquid surface tension in mN/m.")
-@click.option("--velocity", type=POSITIVE, default=2.36, show_default=True,
-              help="Impact velocity at the film surface in m/s.")
-@click.option("--rupture-height-mm", type=POSITIVE, default=2.0, show_default=True,
-              help="Height of the granule above the film at bridge rupture, mm.")
-@click.option("--alpha-d", type=NON_NEGATIVE, default=0.23, show_default=True,
-              help="Tsuji damping coefficient alpha_d of the wall contact.")
+@stack(*(PHYSICAL[name].decorator() for name in CONDITION))
 @click.option("--format", "fmt", type=click.Choice(["avi", "avi-ffmpeg", "tiff", "mraw"]),
               default="avi", show_default=True,
               help="Recording format: MJPEG AVI (8-bit, container says 30 fps) written by "
@@ -50,28 +51,25 @@ from restitution.commands._options import NON_NEGATIVE, POSITIVE
                    "laws); without it the simulated bridge snaps while still thick.")
 @click.option("--scatter/--no-scatter", default=True, show_default=True,
               help="Drop-to-drop scatter of velocity, position, film thickness, alpha_d and "
-                   "rupture height (sizes: --velocity-sd, --layer-sd-um, --alpha-d-rel-sd, "
+                   "rupture height (sizes: --velocity-sd-m-s, --layer-sd-um, --alpha-d-rel-sd, "
                    "--rupture-rel-sd).")
-@click.option("--velocity-sd", type=NON_NEGATIVE, default=0.03, show_default=True,
-              help="Standard deviation of the impact velocity, m/s.")
+@renamed_option("--velocity-sd-m-s", old=["--velocity-sd"], type=NON_NEGATIVE, default=0.03,
+                show_default=True, help="Standard deviation of the impact velocity in m/s.")
 @click.option("--layer-sd-um", type=NON_NEGATIVE, default=5.0, show_default=True,
-              help="Standard deviation of the true film thickness, um.")
+              help="Standard deviation of the true film thickness in um.")
 @click.option("--alpha-d-rel-sd", type=NON_NEGATIVE, default=0.08, show_default=True,
               help="Relative standard deviation of alpha_d.")
 @click.option("--rupture-rel-sd", type=NON_NEGATIVE, default=0.1, show_default=True,
               help="Relative standard deviation of the rupture height.")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of the batch; the same seed renders the same recordings.")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Drops rendered in parallel (local processes); the files do not depend on it.")
-@click.option("--progress/--no-progress", default=None,
-              help="Progress bars on stderr (default: only when stderr is a terminal).")
-def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
-           surface_tension_mn_m: float, velocity: float, rupture_height_mm: float,
-           alpha_d: float, fmt: str, bit_depth: str, fps: float, mm_per_px: float, rows: int,
-           cols: int, exposure_us: float, approach_frames: int, pinch_off: bool, scatter: bool,
-           velocity_sd: float, layer_sd_um: float, alpha_d_rel_sd: float, rupture_rel_sd: float,
-           seed: int, jobs: int, progress: bool | None) -> None:
+@jobs_option("Drops rendered (the files do not depend on it)")
+@progress_option
+def render(out_dir: Path, drops: int, fmt: str, bit_depth: str, fps: float, mm_per_px: float,
+           rows: int, cols: int, exposure_us: float, approach_frames: int, pinch_off: bool,
+           scatter: bool, velocity_sd_m_s: float, layer_sd_um: float, alpha_d_rel_sd: float,
+           rupture_rel_sd: float, seed: int, jobs: int, progress: bool | None,
+           **condition: float) -> None:
     """Render synthetic backlit high-speed recordings of one impact condition into DIR.
 
     Each drop is simulated with the paper's force balance (`wetimpact simulate`), with its
@@ -83,7 +81,7 @@ def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
 
     \b
     Examples:
-      wetimpact render --out rec/h200 --layer-um 200 --viscosity-mpas 4.5
+      wetimpact render --out rec/h200 --layer-um 200 --viscosity-mpas 4.5 --velocity-m-s 2.36
       wetimpact render --out rec/dry --layer-um 0 --drops 10 --format mraw --bit-depth 12
     """
     from tqdm import tqdm
@@ -93,15 +91,13 @@ def render(out_dir: Path, drops: int, layer_um: float, viscosity_mpas: float,
     from simulate.params import ImpactParams
 
     try:
-        params = ImpactParams.paper_default().replace(
-            layer_thickness_m=layer_um * 1e-6, viscosity_pa_s=viscosity_mpas * 1e-3,
-            surface_tension_n_m=surface_tension_mn_m * 1e-3, impact_velocity_m_s=velocity,
-            rupture_height_m=rupture_height_mm * 1e-3, contact_damping_alpha=alpha_d)
+        params = ImpactParams.paper_default().replace(**si_values(CONDITION, condition))
         camera = CameraSettings(fps=fps, mm_per_px=mm_per_px, rows=rows, cols=cols,
                                 col_centre_px=(cols - 1) / 2 + 0.3, exposure_s=exposure_us * 1e-6,
                                 bit_depth=int(bit_depth), approach_frames=approach_frames,
                                 pinch_off=pinch_off)
-        spread = (DropScatter(impact_velocity_m_s=velocity_sd, layer_thickness_m=layer_sd_um * 1e-6,
+        spread = (DropScatter(impact_velocity_m_s=velocity_sd_m_s,
+                              layer_thickness_m=layer_sd_um * 1e-6,
                               alpha_d=alpha_d_rel_sd, rupture_height=rupture_rel_sd)
                   if scatter else DropScatter.none())
     except ValueError as exc:

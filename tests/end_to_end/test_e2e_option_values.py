@@ -1,4 +1,5 @@
-"""Number options of process, run and render refuse bad values alike, before any work starts.
+"""Number options of process, run, track, render and simulate refuse bad values alike, before any
+work starts.
 
 One shared type (restitution/commands/_options.py): zero or negative where a positive number is
 needed, nan and inf anywhere (click's own FloatRange lets both through), and text.
@@ -26,8 +27,13 @@ CASES = [
     (["run", "{path}", "--out", "{out}"], "--diameter-mm", "abc", "is not a valid float"),
     (["render", "--out", "{out}"], "--viscosity-mpas", "0", "not in the range x>0"),
     (["render", "--out", "{out}"], "--layer-um", "-5", "not in the range x>=0"),
-    (["render", "--out", "{out}"], "--velocity", "inf", "not a finite number"),
-    (["render", "--out", "{out}"], "--velocity-sd", "nan", "not a finite number"),
+    (["render", "--out", "{out}"], "--velocity-m-s", "inf", "not a finite number"),
+    (["render", "--out", "{out}"], "--velocity-sd-m-s", "nan", "not a finite number"),
+    (["simulate"], "--layer-um", "-5", "not in the range x>=0"),
+    (["simulate", "sweep", "--vary", "layer-um=0", "--out", "{out}"], "--velocity-m-s", "0",
+     "not in the range x>0"),
+    (["track", "{path}", "--out", "{out}"], "--fps", "nan", "not a finite number"),
+    (["track", "{path}", "--out", "{out}"], "--jobs", "0", "not in the range x>=1"),
 ]
 
 

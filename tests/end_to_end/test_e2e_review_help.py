@@ -9,13 +9,16 @@ from click.testing import CliRunner
 
 from restitution.cli import COMMANDS, main
 
-#: the commands of the analysis chain and the synthetic camera (simulate has its own tests)
+#: the commands of the analysis chain and the synthetic camera
 ANALYSIS_COMMANDS = ["process", "stats", "compare", "report", "run", "render"]
 
+#: every command line that has a --help of its own
+EVERY_COMMAND = sorted(COMMANDS) + ["simulate sweep", "simulate sticking"]
 
-@pytest.mark.parametrize("command", ANALYSIS_COMMANDS)
+
+@pytest.mark.parametrize("command", EVERY_COMMAND)
 def test_help_has_examples_and_defaults(command: str) -> None:
-    outcome = CliRunner().invoke(main, [command, "--help"], terminal_width=100)
+    outcome = CliRunner().invoke(main, [*command.split(), "--help"], terminal_width=100)
     assert outcome.exit_code == 0, outcome.output
     text = outcome.output
     assert re.search(r"^\s+Examples?:", text, re.M), f"{command} --help shows no example"
@@ -41,6 +44,8 @@ def test_group_help_lists_every_analysis_command_in_full() -> None:
     ("process", ["Hz", "mm per pixel", "in mm", "m/s"]),
     ("render", ["in um", "mPa s", "mN/m", "m/s", "in Hz", "in px", "in us"]),
     ("run", ["Hz", "mm per pixel", "in mm"]),
+    ("simulate", ["in um", "mPa s", "in m/s", "mN/m", "kg/m^3", "in mm", "degrees", "m/s^2",
+                  "MN/m^1.5", "GPa", "in ms"]),
 ])
 def test_help_states_units(command: str, units: list[str]) -> None:
     text = CliRunner().invoke(main, [command, "--help"], terminal_width=200).output

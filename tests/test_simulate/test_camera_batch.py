@@ -90,7 +90,7 @@ def test_render_command_writes_a_batch_and_rejects_bad_options(tmp_path: Path) -
     assert bad.exit_code == 2 and "--viscosity-mpas" in bad.output
     again = runner.invoke(main, ["render", "--out", str(out), "--drops", "1", "--no-progress"])
     assert again.exit_code == 1 and "already holds rendered drops (drop_000" in again.output
-    too_fast = runner.invoke(main, ["render", "--out", str(tmp_path / "fast"), "--velocity", "4.5",
+    too_fast = runner.invoke(main, ["render", "--out", str(tmp_path / "fast"), "--velocity-m-s", "4.5",
                                     "--drops", "1", "--no-progress"])
     assert too_fast.exit_code == 1 and "approach frames" in too_fast.output
     assert too_fast.exception is None or isinstance(too_fast.exception, SystemExit)
