@@ -10,16 +10,23 @@ global backend switch) and every file is written atomically.
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import matplotlib
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from restitution.condition.compare import CURVE_GROUP_COLUMNS
+from restitution.condition.stats_plots import (
+    LIQUID_COLUMNS, constants, draw_means, liquid_colours, liquid_of, marker_legend, title_with_constants)
 from restitution.outputs import atomic_write
+from simulate import plot_style as style
 
 if TYPE_CHECKING:
     from simulate.results import SimulationResult
@@ -40,18 +47,13 @@ def _save(fig: Figure, path: Path) -> Path:
                                                              format="png"))
 
 
-def _curve_label(frame: pd.DataFrame) -> str:
-    first = frame.iloc[0]
-    parts = []
-    if "viscosity_mPas" in frame and pd.notna(first["viscosity_mPas"]):
-        parts.append(f"η = {first['viscosity_mPas']:g} mPa·s")
-    if "surface_tension_mN_m" in frame and pd.notna(first["surface_tension_mN_m"]):
-        parts.append(f"γ = {first['surface_tension_mN_m']:g} mN/m")
-    return ", ".join(parts) or "simulated"
-
-
 def plot_e_n_vs_layer(table: pd.DataFrame, sweeps: pd.DataFrame, path: Path) -> Path:
     """Fig 11: measured e_n (mean, 95 % CI bars) and the simulated curve vs layer thickness.
+
+    Colour = liquid, as in the statistics figures (:func:`restitution.condition.stats_plots.liquid_colours`);
+    ``x`` = the simulation at a measured condition (its own speed and rupture height), also
+    for the dry wall, so a dry mean reads against its own simulation; ``v`` at 0 = every drop
+    of the condition stuck.
 
     Parameters
     ----------
@@ -67,46 +69,75 @@ def plot_e_n_vs_layer(table: pd.DataFrame, sweeps: pd.DataFrame, path: Path) -> 
     -------
     Path
     """
-    fig = Figure(figsize=(6.4, 4.4))
-    ax = fig.subplots()
-    group_columns = [c for c in CURVE_GROUP_COLUMNS if c in sweeps.columns and c in table.columns]
-    for i, (_, frame) in enumerate(sweeps.groupby("curve", sort=True)):
-        color = f"C{i}"
-        ax.plot(frame["layer_thickness_mm"] * 1e3, frame["e_n_sim"], "-", color=color,
-                label=f"simulated, {_curve_label(frame)}")
-        mask = np.ones(len(table), bool)
-        for column in group_columns:
-            value = frame[column].iloc[0]
-            mask &= (table[column] == value).to_numpy() | (pd.isna(value) & table[column].isna()).to_numpy()
-        measured = table[mask & (table["layer_thickness_mm"] > 0).to_numpy()]
-        yerr = np.vstack([measured["e_n_mean"] - measured["e_n_ci_low"],
-                          measured["e_n_ci_high"] - measured["e_n_mean"]])
-        ax.errorbar(measured["layer_thickness_mm"] * 1e3, measured["e_n_mean"], yerr=yerr,
-                    fmt="o", color=color, capsize=3,
-                    label="measured mean, 95 % CI" if i == 0 else None)
-        ax.plot(measured["layer_thickness_mm"] * 1e3, measured["e_n_sim"], "x", color=color,
-                ms=8, label="simulated at the measured conditions" if i == 0 else None)
-    dry = table[table["layer_thickness_mm"] == 0]
-    if len(dry):
-        yerr = np.vstack([dry["e_n_mean"] - dry["e_n_ci_low"], dry["e_n_ci_high"] - dry["e_n_mean"]])
-        ax.errorbar(np.zeros(len(dry)), dry["e_n_mean"], yerr=yerr, fmt="s", color="k",
-                    capsize=3, label="measured mean, dry wall")
-    ax.set_xlabel("layer thickness $h_s$ (µm)")
-    ax.set_ylabel("restitution coefficient $e_n$")
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    ax.set_title("e_n vs layer thickness: measured and simulated (cf. paper Fig 11)", fontsize=9)
-    return _save(fig, path)
+    with matplotlib.rc_context({"text.parse_math": False}):
+        fig = Figure(figsize=(6.4, 4.6), layout="constrained")
+        ax = fig.subplots()
+        colours = liquid_colours(table)
+        group_columns = [c for c in CURVE_GROUP_COLUMNS if c in sweeps.columns and c in table.columns]
+        shown = [c for c in LIQUID_COLUMNS if c in sweeps and c not in constants(table, LIQUID_COLUMNS)]
+        entries = []
+        for _, frame in sweeps.groupby("curve", sort=True):
+            colour = colours.get(liquid_of(frame.iloc[0]), style.PALETTE[0])
+            ax.plot(frame["layer_thickness_mm"] * 1e3, frame["e_n_sim"], "-", color=colour)
+            entries.append(Line2D([], [], color=colour, label=style.series_label(
+                {c: frame[c].iloc[0] for c in shown or LIQUID_COLUMNS if c in frame}) or "simulated"))
+            mask = np.ones(len(table), bool)
+            for column in group_columns:
+                value = frame[column].iloc[0]
+                mask &= (table[column] == value).to_numpy() | (pd.isna(value) & table[column].isna()).to_numpy()
+            measured = table[mask & (table["layer_thickness_mm"] > 0).to_numpy()]
+            draw_means(ax, measured, "layer_thickness_mm", colour, linestyle=None)
+            ax.plot(measured["layer_thickness_mm"] * 1e3, measured["e_n_sim"], style.SIMULATED_MARKER,
+                    color=colour, ms=8, mew=1.5, zorder=4)
+        dry = table[table["layer_thickness_mm"] == 0]
+        draw_means(ax, dry, "layer_thickness_mm", style.DRY_COLOUR, linestyle=None)
+        ax.plot(np.zeros(len(dry)), dry["e_n_sim"], style.SIMULATED_MARKER, color=style.DRY_COLOUR, ms=8,
+                mew=1.5, zorder=4)
+        entries += [Line2D([], [], color="0.4", label="simulated, against the layer thickness"),
+                    Line2D([], [], color="0.4", marker=style.SIMULATED_MARKER, ms=8, ls="none",
+                           label="simulated at the measured condition")]
+        ax.set_xlabel(style.axis_label("layer_thickness_mm"))
+        ax.set_ylabel(style.E_N_LABEL)
+        ax.set_ylim(bottom=-0.03)  # e_n = 0 (stuck) markers whole, not cut in half
+        ax.grid(alpha=0.3)
+        ax.legend(handles=entries + marker_legend(table), fontsize=style.LEGEND_SIZE)
+        ax.set_title(title_with_constants("e_n vs layer thickness, measured and simulated ({}cf. paper Fig 11)",
+                            table, LIQUID_COLUMNS), fontsize=style.TITLE_SIZE)
+        return _save(fig, path)
 
 
-def _force_label(column: str) -> str:
-    force = column[len("energy_"):-len("_j")]
-    return "gravity ($\\Delta E_{mgh}$)" if force == "gravity" else force.replace("_", " ")
+#: a force whose energy stays below this fraction of E_kin at every thickness is not drawn
+#: in Fig 12 (it is named in a note instead)
+MINOR_ENERGY = 0.01
+
+
+def energy_parts(sweep: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """Which forces Fig 12 draws: those taking at least :data:`MINOR_ENERGY` of E_kin somewhere.
+
+    Parameters
+    ----------
+    sweep : pandas.DataFrame
+        One curve of :func:`restitution.condition.compare.layer_sweeps`.
+
+    Returns
+    -------
+    (list of str, list of str)
+        The ``energy_<force>_j`` columns drawn, largest peak first, and those left out (never
+        zero everywhere: a force that took nothing is neither).
+    """
+    columns = [c for c in sweep.columns if c.startswith("energy_") and c.endswith("_j")]
+    floor = MINOR_ENERGY * float(np.nanmax(sweep["e_kin_j"]))
+    peak = {c: float(np.nanmax(np.abs(sweep[c].fillna(0.0)))) for c in columns}
+    drawn = sorted((c for c in columns if peak[c] >= floor), key=peak.get, reverse=True)
+    return drawn, [c for c in columns if 0 < peak[c] < floor]
 
 
 def plot_energy_vs_layer(sweep: pd.DataFrame, path: Path) -> Path:
     """Fig 12: simulated energy parts per force vs layer thickness, sticking point marked.
+
+    Each force has the colour and label of :data:`simulate.plot_style.FORCES`; its legend
+    entry gives its share at the sticking thickness h_st. Forces that never take
+    :data:`MINOR_ENERGY` of E_kin are left out and named under the legend.
 
     Parameters
     ----------
@@ -121,39 +152,119 @@ def plot_energy_vs_layer(sweep: pd.DataFrame, path: Path) -> Path:
     """
     sweep = sweep.sort_values("layer_thickness_mm")
     h_um = sweep["layer_thickness_mm"].to_numpy() * 1e3
-    fig = Figure(figsize=(6.4, 4.4))
-    ax = fig.subplots()
-    ax.plot(h_um, sweep["e_kin_j"] * 1e6, "k-", lw=2, label="$E_{kin}$ at the film surface")
-    energy_columns = [c for c in sweep.columns if c.startswith("energy_") and c.endswith("_j")
-                      and np.nanmax(np.abs(sweep[c].fillna(0.0))) > 0]
-    dissipative = [c for c in energy_columns if c != "energy_gravity_j"]
-    ax.plot(h_um, sweep[dissipative].fillna(0.0).sum(axis=1) * 1e6, "k--",
-            label="$E_{diss,tot}$ (all forces but gravity)")
-    for column in energy_columns:
-        ax.plot(h_um, sweep[column] * 1e6, label=_force_label(column))
+    columns = [c for c in sweep.columns if c.startswith("energy_") and c.endswith("_j")]
+    drawn, minor = energy_parts(sweep)
     h_st = float(sweep["sticking_thickness_mm"].iloc[0])
-    if math.isfinite(h_st):
-        ax.axvline(h_st * 1e3, color="0.4", ls="--")
-        at = sweep.iloc[int(np.argmin(np.abs(sweep["layer_thickness_mm"] - h_st)))]
-        text = "\n".join(f"{_force_label(c)}: {at[c] * 1e6:.2f} µJ" for c in energy_columns
-                         if np.isfinite(at[c]))
-        ax.text(1.02, 0.0, f"at the sticking point\n$h_{{st}}$ ≈ {h_st * 1e3:.0f} µm:\n{text}",
-                transform=ax.transAxes, va="bottom", fontsize=7)
-    else:
-        ax.text(1.02, 0.0, f"no sticking up to {h_um.max():.0f} µm", transform=ax.transAxes,
-                va="bottom", fontsize=7)
-    ax.set_xlabel("layer thickness $h_s$ (µm)")
-    ax.set_ylabel("energy (µJ)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    ax.set_title(f"energy taken by each force ({_curve_label(sweep)}; cf. paper Fig 12)",
-                 fontsize=9)
-    return _save(fig, path)
+    at = sweep.iloc[int(np.argmin(np.abs(sweep["layer_thickness_mm"] - h_st)))] if math.isfinite(h_st) else None
+    with matplotlib.rc_context({"text.parse_math": False}):
+        fig = Figure(figsize=(6.4, 5.6), layout="constrained")
+        ax = fig.subplots()
+        ax.plot(h_um, sweep["e_kin_j"] * 1e6, "k-", lw=2, label="E_kin at the film surface")
+        dissipative = [c for c in columns if c != "energy_gravity_j"]
+        ax.plot(h_um, sweep[dissipative].fillna(0.0).sum(axis=1) * 1e6, "k--",
+                label="E_diss,tot: all forces but gravity")
+        for column in drawn:
+            label, colour = style.force_style(column[len("energy_"):-len("_j")])
+            if at is not None and np.isfinite(at[column]):
+                label += f" ({at[column] * 1e6:.2f} µJ at h_st)"
+            ax.plot(h_um, sweep[column] * 1e6, color=colour, label=label)
+        if at is not None:  # past h_st the granule does not come back: no rebound to account for
+            ax.axvspan(h_st * 1e3, h_um.max(), color="0.85", alpha=0.6, lw=0,
+                       label=f"granule sticks (h_s > h_st ≈ {h_st * 1e3:.0f} µm)")
+        ax.set_xlim(0, h_um.max())
+        ax.set_xlabel(style.axis_label("layer_thickness_mm"))
+        ax.set_ylabel("energy (µJ)")
+        ax.grid(alpha=0.3)
+        notes = [] if at is not None else [f"no sticking up to {h_um.max():.0f} µm"]
+        if minor:
+            names = ", ".join(style.force_style(c[len("energy_"):-len("_j")])[0].split(": ")[-1] for c in minor)
+            notes.append(f"not drawn (< {MINOR_ENERGY:.0%} of E_kin everywhere): {names}")
+        handles = ax.get_legend_handles_labels()[0] + [
+            Line2D([], [], ls="none", label=textwrap.fill(note, 48)) for note in notes]
+        fig.legend(handles=handles, fontsize=style.LEGEND_SIZE, loc="outside lower center", ncols=2)
+        liquid = {c: sweep[c].iloc[0] for c in LIQUID_COLUMNS if c in sweep}
+        ax.set_title(f"energy taken by each force, {style.series_label(liquid) or 'simulated'} "
+                     "(cf. paper Fig 12)", fontsize=style.TITLE_SIZE)
+        return _save(fig, path)
+
+
+def free_flight(t_s: np.ndarray, t0_s: float, x0_m: float, v0_m_s: float, g_m_s2: float) -> tuple[np.ndarray, np.ndarray]:
+    """Position and velocity of a granule in free flight under gravity alone (no air drag).
+
+    Parameters
+    ----------
+    t_s : ndarray
+        Times, s.
+    t0_s, x0_m, v0_m_s : float
+        The state it starts from: time (s), displacement (m, downward +), velocity (m/s,
+        downward +).
+    g_m_s2 : float
+        Gravity, m/s^2.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        x (m) and v (m/s) at ``t_s``.
+    """
+    tau = np.asarray(t_s, float) - t0_s
+    return x0_m + v0_m_s * tau + 0.5 * g_m_s2 * tau**2, v0_m_s + g_m_s2 * tau
+
+
+#: the parts of :func:`continued_simulation`, with their line style and legend text
+SIMULATED_PARTS = {"impact": ("-", "simulated impact"),
+                   "flight": ("--", "simulated free flight (gravity only)"),
+                   "rest": (":", "simulated: at rest (stuck)")}
+
+
+def continued_simulation(result: SimulationResult, t_from_s: float, t_to_s: float, *,
+                         n: int = 50) -> list[tuple[str, pd.DataFrame]]:
+    """The simulated trajectory over [``t_from_s``, ``t_to_s``] (s from surface contact): the
+    simulation itself, free flight before it (from the impact speed at x = 0) and after it
+    (from its last state; at rest where the granule stuck).
+
+    Parameters
+    ----------
+    result : SimulationResult
+    t_from_s, t_to_s : float
+        The span to cover, s from surface contact (before 0 and after the simulated end, the
+        continuation; inside, the simulation).
+    n : int
+        Samples of each continuation.
+
+    Returns
+    -------
+    list of (str, pandas.DataFrame)
+        A part of :data:`SIMULATED_PARTS` ("flight", "impact", "rest") and its ``t_s``,
+        ``x_m``, ``v_m_s`` (downward +), in time order.
+    """
+    sim = result.trajectory[["t_s", "x_m", "v_m_s"]]
+    g = result.params.gravity_m_s2
+    end_s = float(sim["t_s"].max())
+    parts = []
+    if t_from_s < 0:
+        t = np.linspace(t_from_s, 0.0, n)
+        x, v = free_flight(t, 0.0, 0.0, result.v_impact_m_s, g)
+        parts.append(("flight", pd.DataFrame({"t_s": t, "x_m": x, "v_m_s": v})))
+    parts.append(("impact", sim))
+    if t_to_s > end_s:
+        end = sim.iloc[-1]
+        t = np.linspace(end_s, t_to_s, n)
+        if result.stuck:  # it stays where the simulation left it
+            parts.append(("rest", pd.DataFrame({"t_s": t, "x_m": end["x_m"], "v_m_s": 0.0})))
+        else:
+            x, v = free_flight(t, end_s, end["x_m"], end["v_m_s"], g)
+            parts.append(("flight", pd.DataFrame({"t_s": t, "x_m": x, "v_m_s": v})))
+    return parts
 
 
 def plot_drop_overlay(measured: pd.DataFrame, result: SimulationResult, *, t_impact_s: float,
                       title: str, path: Path) -> Path:
     """Measured x(t) and v(x) of one drop over the simulated ones.
+
+    The simulation covers the impact only (surface contact to rupture; a few microseconds of
+    wall contact on a dry wall), so it is continued dashed over the measured frames before and
+    after it (:func:`continued_simulation`): without that, a dry drop's simulation is a dot at
+    x = 0 beside a V of measured points and reads as disagreement.
 
     Parameters
     ----------
@@ -171,29 +282,40 @@ def plot_drop_overlay(measured: pd.DataFrame, result: SimulationResult, *, t_imp
     -------
     Path
     """
-    sim = result.trajectory
-    span_s = float(sim["t_s"].max())
+    span_s = float(result.trajectory["t_s"].max())
     t_rel_s = measured["t_s"] - t_impact_s
     margin_s = max(OVERLAY_MARGIN * span_s, OVERLAY_MIN_MARGIN_S)
-    measured = measured[(t_rel_s >= -margin_s) & (t_rel_s <= span_s + margin_s)]
-    fig = Figure(figsize=(9.0, 3.6))
-    ax_x, ax_v = fig.subplots(1, 2)
-    t_ms = (measured["t_s"] - t_impact_s) * 1e3
-    ax_x.plot(t_ms, measured["x_m"] * 1e3, ".", ms=3, color="C0", label="measured")
-    ax_x.plot(sim["t_s"] * 1e3, sim["x_m"] * 1e3, "-", color="C3", label="simulated")
-    ax_x.invert_yaxis()
-    ax_x.set_xlabel("time from surface contact (ms)")
-    ax_x.set_ylabel("displacement x (mm, down)")
-    ax_v.plot(measured["x_m"] * 1e3, measured["v_m_s"], ".", ms=3, color="C0", label="measured")
-    ax_v.plot(sim["x_m"] * 1e3, sim["v_m_s"], "-", color="C3", label="simulated")
-    ax_v.axhline(0, color="0.6", lw=0.8)
-    ax_v.set_xlabel("displacement x (mm)")
-    ax_v.set_ylabel("velocity v (m/s, down)")
-    for ax in (ax_x, ax_v):
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle(title, fontsize=9)
-    return _save(fig, path)
+    keep = (t_rel_s >= -margin_s) & (t_rel_s <= span_s + margin_s)
+    measured, t_ms = measured[keep], t_rel_s[keep] * 1e3
+    t_lo, t_hi = (float(t_rel_s[keep].min()), float(t_rel_s[keep].max())) if keep.any() else (0.0, span_s)
+    with matplotlib.rc_context({"text.parse_math": False}):
+        fig = Figure(figsize=(9.0, 3.8), layout="constrained")
+        ax_x, ax_v = fig.subplots(1, 2)
+        ax_x.plot(t_ms, measured["x_m"] * 1e3, style.MEASURED_MARKER, ms=3, color=style.MEASURED_COLOUR,
+                  label="measured")
+        ax_v.plot(measured["x_m"] * 1e3, measured["v_m_s"], style.MEASURED_MARKER, ms=3,
+                  color=style.MEASURED_COLOUR, label="measured")
+        labelled = set()
+        for part, curve in continued_simulation(result, t_lo, t_hi):
+            linestyle, text = SIMULATED_PARTS[part]
+            label = None if part in labelled else text
+            labelled.add(part)
+            width = 2 if part == "impact" else 1.2
+            ax_x.plot(curve["t_s"] * 1e3, curve["x_m"] * 1e3, linestyle, lw=width, color=style.SIMULATED_COLOUR,
+                      label=label)
+            ax_v.plot(curve["x_m"] * 1e3, curve["v_m_s"], linestyle, lw=width, color=style.SIMULATED_COLOUR,
+                      label=label)
+        ax_x.invert_yaxis()
+        ax_x.set_xlabel("time from surface contact (ms)")
+        ax_x.set_ylabel("displacement x (mm, downward; 0 at the film surface)")
+        ax_v.axhline(0, color="0.6", lw=0.8)
+        ax_v.set_xlabel("displacement x (mm)")
+        ax_v.set_ylabel("velocity v (m/s, downward > 0)")
+        for ax in (ax_x, ax_v):
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=style.LEGEND_SIZE)
+        fig.suptitle(title, fontsize=style.TITLE_SIZE)
+        return _save(fig, path)
 
 
 #: samples of the bridge interval in the Fig 13 force curves
@@ -253,28 +375,47 @@ def plot_bridge_forces(result: SimulationResult, path: Path) -> Path:
     """
     params = result.params
     forces = bridge_forces(result)
-    fig = Figure(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(6.4, 4.4), layout="constrained")
     ax = fig.subplots()
     if forces.empty:
         ax.text(0.5, 0.5, "no liquid bridge in this simulation (dry or stuck)",
                 ha="center", va="center", transform=ax.transAxes)
     else:
-        ax.plot(forces["height_mm"], forces["static_n"] * 1e3, "-", color="C0", lw=4, alpha=0.5,
+        ax.plot(forces["height_mm"], forces["static_n"] * 1e3, "-", color=style.PALETTE[0], lw=4, alpha=0.5,
                 label="static: bridge force F_t + F_cap at rest")
-        ax.plot(forces["height_mm"], forces["dynamic_n"] * 1e3, "-", color="C3",
+        ax.plot(forces["height_mm"], forces["dynamic_n"] * 1e3, "-", color=style.SIMULATED_COLOUR,
                 label=f"dynamic: liquid force on the moving granule (v = "
                       f"{params.impact_velocity_m_s:.2f} m/s)")
         ax.axvline(forces["height_mm"].iloc[-1], color="0.5", ls="--", label="rupture")
-        ax.legend(fontsize=7)
-        ax.axvline(0, color="0.7", ls=":")
-    ax.axhline(0, color="0.6", lw=0.8)
-    # lubrication near the wall is ~100x the bridge force: linear below 0.01 mN, log above
-    ax.set_yscale("symlog", linthresh=0.01)
+        ax.axvline(0, color="0.7", ls=":", label="film surface")
+        set_force_axis(ax, forces[["static_n", "dynamic_n"]].to_numpy(float) * 1e3)
+        ax.legend(fontsize=style.LEGEND_SIZE)
     ax.set_xlabel("height of the granule bottom above the film surface (mm; < 0 in the film)")
     ax.set_ylabel("force towards the wall (mN)")
     ax.grid(alpha=0.3)
     ax.set_title(f"bridge forces, h_s = {params.layer.thickness_m * 1e6:.0f} µm, "
                  f"η = {params.liquid.viscosity_pa_s * 1e3:g} mPa·s, "
                  f"γ = {params.liquid.surface_tension_n_m * 1e3:g} mN/m (cf. paper Fig 13)",
-                 fontsize=8)
+                 fontsize=style.TITLE_SIZE - 1)
     return _save(fig, path)
+
+
+#: linear range of Fig 13's symmetric-log axis when a force changes sign, mN
+SYMLOG_LINEAR_MN = 0.01
+
+
+def set_force_axis(ax: Axes, forces_mn: np.ndarray) -> None:
+    """Scale and limits of Fig 13's force axis for the forces ``forces_mn`` (mN, any shape): lubrication near the wall is ~100x the bridge force, so the axis is
+    logarithmic; symmetric-log (linear within :data:`SYMLOG_LINEAR_MN`) only when some force
+    points away from the wall, and then only as far down as it goes (no empty half axis)."""
+    finite = forces_mn[np.isfinite(forces_mn)]
+    if finite.size == 0:
+        return
+    top = float(finite.max())
+    if finite.min() > 0:
+        ax.set_yscale("log")
+        ax.set_ylim(float(finite.min()) / 2, top * 2)
+    else:
+        ax.axhline(0, color="0.6", lw=0.8)
+        ax.set_yscale("symlog", linthresh=SYMLOG_LINEAR_MN)
+        ax.set_ylim(float(finite.min()) * 2 if finite.min() < -SYMLOG_LINEAR_MN else -SYMLOG_LINEAR_MN, top * 2)

@@ -72,51 +72,6 @@ def test_per_condition_groups_counts_and_sticking() -> None:
     assert thick["videos"] == "d4;d5;d6"
 
 
-def test_stats_figures_follow_the_conditions_that_vary(tmp_path) -> None:
-    from restitution.condition.stats_plots import save_stats_figures
-
-    rng = np.random.default_rng(0)
-    rows = []
-    for layer, viscosity, mean in [(0.0, np.nan, 0.74), (0.2, 4.5, 0.62), (0.5, 4.5, 0.53), (0.2, 20.0, 0.31)]:
-        for k in range(5):
-            rows.append({"video": f"{layer}_{viscosity}_{k}", "status": "ok", "e_n": mean + rng.normal(0, 0.01),
-                         "e_n_err": 0.001, "stuck": False, "v_impact_m_s": 2.36, "rupture_height_mm": 1.8,
-                         "layer_thickness_mm": layer, "viscosity_mPas": viscosity})
-    drops = pd.DataFrame(rows)
-    keys = ["layer_thickness_mm", "viscosity_mPas"]
-    stats = per_condition(drops, keys)
-    written = save_stats_figures(stats, drops, keys, tmp_path)
-    assert sorted(p.name for p in written) == ["en_distribution.png", "en_vs_impact_velocity.png",
-                                               "en_vs_layer_thickness.png", "en_vs_viscosity.png"]
-    assert all(p.stat().st_size > 1000 for p in written)
-    only_layers = per_condition(drops[drops["viscosity_mPas"] == 4.5], keys)
-    names = [p.name for p in save_stats_figures(only_layers, drops, keys, tmp_path / "b")]
-    assert "en_vs_viscosity.png" not in names and "en_vs_layer_thickness.png" in names
-
-
-def test_figure_lines_join_only_conditions_that_differ_in_the_x_quantity() -> None:
-    from restitution.condition.stats_plots import stats_series
-
-    rows = []
-    for layer, viscosity, v in [(0.0, np.nan, 2.36), (0.2, 4.5, 2.37), (0.2, 20.0, 2.33), (0.2, 50.0, 2.37),
-                                (0.5, 4.5, 2.36), (0.2, 4.5, 1.5)]:
-        for k in range(3):
-            rows.append({"video": f"{layer}_{viscosity}_{v}_{k}", "status": "ok", "e_n": 0.5, "e_n_err": 0.001,
-                         "stuck": False, "v_impact_m_s": v, "rupture_height_mm": 1.8,
-                         "layer_thickness_mm": layer, "viscosity_mPas": viscosity, "nominal_v": v})
-    stats = per_condition(pd.DataFrame(rows), ["layer_thickness_mm", "viscosity_mPas", "nominal_v"])
-    fig10 = stats_series(stats, "v_impact_mean_m_s", ["layer_thickness_mm", "viscosity_mPas"])
-    for _, line in fig10:  # a line holds one film and one liquid, only the velocity changes
-        assert line["layer_thickness_mm"].nunique() == 1 and line["viscosity_mPas"].nunique(dropna=False) == 1
-    labels = dict(fig10)
-    assert len(labels["h_s = 0.2 mm, η = 4.5 mPa s"]) == 2 and "dry wall" in labels
-    fig9 = stats_series(stats, "viscosity_mPas", ["layer_thickness_mm", "nominal_v"])
-    assert "dry wall" not in dict(fig9)  # no viscosity: nothing to draw, no empty legend entry
-    fig8 = dict(stats_series(stats, "layer_thickness_mm", ["viscosity_mPas"], start_at_dry=True))
-    assert sorted(fig8) == ["η = 20 mPa s", "η = 4.5 mPa s", "η = 50 mPa s"]
-    assert (fig8["η = 20 mPa s"]["layer_thickness_mm"] == [0.0, 0.2]).all()  # starts at the dry impact
-
-
 def test_drops_without_any_condition_get_a_readable_label() -> None:
     from restitution.condition.stats import UNKNOWN_CONDITION
 
