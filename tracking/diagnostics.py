@@ -4,9 +4,9 @@ drawing of it that the per-drop figures of :mod:`restitution.drop.figures` use t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from collections.abc import Iterable
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -118,15 +118,17 @@ def overlay(frame: np.ndarray, row: pd.Series, meta) -> np.ndarray:
     -------
     ndarray, uint8, (rows, cols, 3)
         BGR image in the colours of :data:`OVERLAY_COLOURS`: wall line blue, film surface cyan
-        (both tilted by ``meta.tilt_rad`` about the frame's centre column), fitted outline and
+        (both tilted by ``meta.tilt_rad`` about the frame's centre column; no surface line on a
+        dry wall, ``meta.dry``, where it is the wall), fitted outline and
         centre green (yellow if the fit is "partial"), the bridge's neck red (its measured
         width at its row). Lines are drawn anti-aliased at 1/16 px.
     """
     img = cv2.cvtColor(grey8(frame), cv2.COLOR_GRAY2BGR)
     cols = img.shape[1]
     slope = math.tan(meta.tilt_rad)
+    lines = _scene_items(meta)
     for line_row, name in ((meta.wall_row_px, "wall"), (meta.surface_row_px, "film surface")):
-        if not math.isfinite(line_row):
+        if name not in lines:
             continue
         ends = [(0.0, line_row - slope * (cols - 1) / 2), (cols - 1.0, line_row + slope * (cols - 1) / 2)]
         cv2.line(img, *[(round(c * _SUB), round(r * _SUB)) for c, r in ends], OVERLAY_COLOURS[name], 1,
@@ -144,6 +146,42 @@ def overlay(frame: np.ndarray, row: pd.Series, meta) -> np.ndarray:
     return img
 
 
+def _scene_items(meta) -> list[str]:
+    """The scene lines :func:`overlay` draws: those with a finite row; a dry wall's surface is
+    the wall itself."""
+    items = [name for row, name in ((meta.wall_row_px, "wall"), (meta.surface_row_px, "film surface"))
+             if math.isfinite(row)]
+    return [n for n in items if n != "film surface"] if getattr(meta, "dry", False) else items
+
+
+def overlay_items(rows: pd.DataFrame, meta) -> list[str]:
+    """What :func:`overlay` draws on the frames of these Track rows, as keys of
+    :data:`OVERLAY_COLOURS` in its order (the names :func:`overlay_key` should list).
+
+    Parameters
+    ----------
+    rows : DataFrame
+        The Track rows of the frames drawn.
+    meta : TrackMeta
+        The recording's TrackMeta.
+
+    Returns
+    -------
+    list of str
+    """
+    drawn = set(_scene_items(meta))
+    quality = rows["quality"].astype(str)
+    if (quality == "ok").any():
+        drawn.add("outline, centre")
+    if (~quality.isin(["ok", "lost"])).any():
+        drawn.add("partial outline")
+    necks = rows["bridge"].astype(bool) & np.isfinite(rows["neck_px"].astype(float)) \
+        & np.isfinite(rows["neck_row_px"].astype(float))
+    if necks.any():
+        drawn.add("bridge neck")
+    return [name for name in OVERLAY_COLOURS if name in drawn]
+
+
 def label(img: np.ndarray, text: str) -> np.ndarray:
     """Write ``text`` (ASCII) in black on a white box in the top left corner of ``img``, in place."""
     (text_w, text_h), _ = cv2.getTextSize(text, _FONT, 0.4, 1)
@@ -158,7 +196,7 @@ _BAR_MM = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 _BAR_MAX_PX = 120
 
 
-def overlay_key(width: int, mm_per_px: float | None = None) -> np.ndarray:
+def overlay_key(width: int, mm_per_px: float | None = None, shown: Iterable[str] | None = None) -> np.ndarray:
     """A white band naming the colours of :func:`overlay`, with a scale bar when the scale is known.
 
     Parameters
@@ -167,6 +205,9 @@ def overlay_key(width: int, mm_per_px: float | None = None) -> np.ndarray:
         Width of the band, px (the width of the overlay images it goes under).
     mm_per_px : float, optional
         Image scale; the bar is drawn only when it is finite and positive.
+    shown : iterable of str, optional
+        The keys of :data:`OVERLAY_COLOURS` to name (:func:`overlay_items`: what was drawn, so
+        the key names nothing the images do not show); default all of them.
 
     Returns
     -------
@@ -175,8 +216,10 @@ def overlay_key(width: int, mm_per_px: float | None = None) -> np.ndarray:
         (the longest of 0.1, 0.2, 0.5, 1, 2, 5, 10 mm within a quarter of ``width`` and
         120 px) comes last.
     """
+    wanted = set(OVERLAY_COLOURS if shown is None else shown)
+    names = [n for n in OVERLAY_COLOURS if n in wanted]
     items: list[tuple[str, tuple[int, int, int] | None, int]] = [
-        (name, colour, 20 + cv2.getTextSize(name, _FONT, 0.38, 1)[0][0]) for name, colour in OVERLAY_COLOURS.items()]
+        (name, OVERLAY_COLOURS[name], 20 + cv2.getTextSize(name, _FONT, 0.38, 1)[0][0]) for name in names]
     if mm_per_px is not None and math.isfinite(mm_per_px) and mm_per_px > 0:
         fits = [mm for mm in _BAR_MM if mm / mm_per_px <= min(width / 4, _BAR_MAX_PX)]
         if fits:

@@ -24,7 +24,7 @@ from restitution.drop.chart import BLACK, BLUE, CYAN, GREY, LIGHT_GREY, RED, Lin
 from restitution.drop.fit import FlightFit, ImpactFit
 from restitution.drop.kinematics import Kinematics
 from restitution.outputs import atomic_write
-from tracking.diagnostics import label, overlay, overlay_key
+from tracking.diagnostics import label, overlay, overlay_items, overlay_key
 
 if TYPE_CHECKING:
     from tracking.io import FrameSource
@@ -137,8 +137,9 @@ def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit:
     """A strip of key frames with the tracked outline, neck, surface and wall lines drawn on them.
 
     Each tile is :func:`tracking.diagnostics.overlay` of one key frame (:func:`key_frames`),
-    labelled with its frame number and time from frame 0 (ms); under the strip the colour key
-    and a scale bar (:func:`tracking.diagnostics.overlay_key`).
+    labelled with its frame number and time from frame 0 (ms), a white line between two; under
+    the strip the key of the colours drawn (:func:`tracking.diagnostics.overlay_items`) and a
+    scale bar (:func:`tracking.diagnostics.overlay_key`).
 
     Parameters
     ----------
@@ -160,13 +161,16 @@ def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit:
     -------
     Path
     """
+    picks = key_frames(track, fit)
     tiles = []
-    for i in key_frames(track, fit):
+    for i in picks:
         row = track.loc[i]
         tile = overlay(frames[int(row["frame"])], row, meta)
         tiles.append(label(tile, f"f{int(row['frame'])}  t = {1e3 * float(row['t_s']):.2f} ms"))
     strip = np.hstack(tiles) if tiles else np.zeros((*frames.shape, 3), np.uint8)
-    strip = np.vstack([strip, overlay_key(strip.shape[1], mm_per_px)])
+    for k in range(1, len(tiles)):
+        strip[:, k * tiles[0].shape[1]] = 255  # a white line between two frames
+    strip = np.vstack([strip, overlay_key(strip.shape[1], mm_per_px, overlay_items(track.loc[picks], meta))])
     ok, data = cv2.imencode(".jpg", strip, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY,
                                             cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_444])
     if not ok:
