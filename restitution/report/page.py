@@ -40,21 +40,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote
 
-import numpy as np
 import pandas as pd
 
+from restitution.condition.stats_plots import SPEED_SPREAD, speeds_differ
 from restitution.errors import ReportError
 from restitution.outputs import distribution_version, parse_flag, read_csv_table, write_text
+from restitution.report.headline import conditions_table, failed_block, failure_reason, run_summary
+from restitution.report.html_table import natural_key, table_html
 from restitution.report.template import FIGURE, LINKED_FIGURE, PAGE, SECTION
 
 #: drops per gallery page; up to this many the gallery is on report.html itself
 GALLERY_PAGE_DROPS = 100
-
-#: failed recordings listed by name at the top of the report (the rest are counted)
-FAILED_SHOWN = 500
-
-#: longest text shown in a table cell (stats.csv lists every video of a condition in one cell)
-MAX_CELL_CHARS = 300
 
 #: figure files the report shows
 FIGURE_EXTENSIONS = (".png", ".jpg", ".jpeg")
@@ -63,13 +59,6 @@ FIGURE_EXTENSIONS = (".png", ".jpg", ".jpeg")
 REPORTED_PACKAGES = (
     "wetimpact", "numpy", "scipy", "pandas", "matplotlib", "opencv-python-headless",
     "tifffile", "click",
-)
-
-#: compare.csv columns of the main table (those present); the full table is folded below it
-COMPARE_SUMMARY_COLUMNS = (
-    "condition", "layer_thickness_mm", "viscosity_mPas", "surface_tension_mN_m", "n_ok",
-    "v_impact_m_s", "e_n_mean", "e_n_ci_low", "e_n_ci_high", "e_n_sim", "e_n_residual",
-    "inside_ci", "rupture_height_mm", "rupture_height_mm_sim", "stuck_fraction", "stuck_sim",
 )
 
 #: drops.csv columns shown in the per-drop table (those present)
@@ -215,17 +204,23 @@ def render_report(inputs: ReportInputs, *, title: str | None = None, output: Pat
         drops_body = _gallery_body(inputs, entries, output.parent)
     else:
         drops_body = _gallery_index(entries, gallery_dir(output).name)
+    drops, compare, stats = (inputs.tables.get(k) for k in ("drops", "compare", "stats"))
+    n_failed = 0 if drops is None or "status" not in drops else int((drops["status"].astype(str) != "ok").sum())
     sections = [
-        _section("failed", "Failed recordings", _failed_body(inputs)),
-        _section("conditions", "Measured and simulated, per condition", _conditions_body(inputs)),
+        _section("failed", "Failed recordings" if n_failed else "Failed recordings: none",
+                 failed_block(drops), css_class="alert" if n_failed else ""),
+        _section("conditions", "Per condition: measured and simulated", _conditions_body(inputs)),
         _section("compare-figures", "Measured vs simulated (paper Fig 11-13)",
                  _figures_body(inputs.compare_figures)),
         _section("stats-figures", "Statistics over the drops (paper Fig 8-10)",
-                 _figures_body(inputs.stats_figures)),
-        _section("drops", "Every drop (paper Fig 7)", drops_body),
+                 _figures_body(inputs.stats_figures) + _not_drawn_note(stats)),
+        _section("drops", f"Every drop (paper Fig 7): {len(entries)}", drops_body),
         _section("settings", "Run settings, versions and inputs", _settings_body(inputs)),
     ]
-    return _page(inputs, title, sections)
+    nav = _nav([("failed", f"failed ({n_failed})"), ("conditions", "conditions"),
+                ("compare-figures", "measured vs simulated"), ("stats-figures", "statistics"),
+                ("drops", f"drops ({len(entries)})"), ("settings", "settings")])
+    return _page(inputs, title, sections, summary=run_summary(drops, compare, stats), nav=nav)
 
 
 def render_gallery_pages(inputs: ReportInputs, *, title: str | None = None,
@@ -321,68 +316,60 @@ def _remove_stale_pages(gallery_dir: Path, n_pages: int) -> None:
             page.unlink()
 
 
-def _page(inputs: ReportInputs, title: str, sections: list[str]) -> str:
+def _page(inputs: ReportInputs, title: str, sections: list[str], *, summary: str = "", nav: str = "") -> str:
     return PAGE.substitute(
         title=html.escape(title),
         version=html.escape(distribution_version("wetimpact", missing="not installed")),
         generated=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         run_dir=html.escape(str(inputs.run_dir)),
+        summary=f"<p class=\"summary\">{summary}</p>" if summary else "",
+        nav=nav,
         sections="\n".join(sections),
     )
 
 
-def _section(anchor: str, heading: str, body: str) -> str:
-    return SECTION.substitute(anchor=anchor, heading=html.escape(heading), body=body)
+def _nav(links: list[tuple[str, str]]) -> str:
+    """One line of links to the sections."""
+    return "<nav>" + " &middot; ".join(f"<a href=\"#{a}\">{html.escape(t)}</a>" for a, t in links) + "</nav>"
 
 
-def _failed_body(inputs: ReportInputs) -> str:
-    drops = inputs.tables.get("drops")
-    if drops is None or "status" not in drops:
-        return "<p class=\"note\">No drops.csv.</p>"
-    failed = drops[drops["status"].astype(str) != "ok"]
-    if failed.empty:
-        return f"<p>None: all {len(drops)} recordings were processed.</p>"
-    columns = [c for c in ("video", "error", "path") if c in failed]
-    more = len(failed) - FAILED_SHOWN
-    note = (f"<p class=\"note\">The first {FAILED_SHOWN} are listed; {more} more are in "
-            "drops.csv (status = error).</p>") if more > 0 else ""
-    return (f"<p class=\"bad\"><b>{len(failed)} of {len(drops)}</b> recordings failed; their "
-            f"reasons:</p>{_table_html(failed[columns].head(FAILED_SHOWN))}{note}")
+def _section(anchor: str, heading: str, body: str, *, css_class: str = "") -> str:
+    return SECTION.substitute(anchor=anchor, heading=html.escape(heading), body=body,
+                              css_class=f' class="{css_class}"' if css_class else "")
 
 
 def _conditions_body(inputs: ReportInputs) -> str:
     parts = []
-    table = inputs.tables.get("compare")
-    if table is not None:
-        parts.append(f"<p>{_compare_summary(table)}</p>")
-        fit = inputs.settings.get("compare", {}).get("fit")
-        if fit:
-            parts.append(f"<p>{_fit_summary(fit)}</p>")
-        parts.append("<p class=\"note\">e_n_residual = measured mean - simulated; inside_ci: "
-                     "the simulated e_n lies inside the 95 % confidence interval of the "
-                     "measured mean. Rupture heights in mm above the film.</p>")
-        shown = [c for c in COMPARE_SUMMARY_COLUMNS if c in table]
-        parts.append(_table_html(table[shown]))
+    compare, stats = inputs.tables.get("compare"), inputs.tables.get("stats")
+    fit = inputs.settings.get("compare", {}).get("fit")
+    if fit:
+        parts.append(f"<p>{_fit_summary(fit)}</p>")
+    parts.append(conditions_table(compare, stats))
+    if compare is not None:
+        parts.append("<p class=\"note\">e_n: mean over the drops of a condition, stuck drops "
+                     "counted as 0, with its 95 % confidence interval; simulated: the model at the "
+                     "condition's mean impact speed. Rupture heights in mm above the film; "
+                     "\"(sim ...)\" where the simulation's differs from the measured one.</p>")
         parts.append("<details><summary>Full comparison table (compare.csv)</summary>"
-                     f"{_table_html(table)}</details>")
+                     f"{table_html(compare)}</details>")
     else:
         parts.append("<p class=\"bad\">No compare.csv: run <code>wetimpact compare</code>.</p>")
-    if "stats" in inputs.tables:
+    if stats is not None:
         parts.append("<details><summary>Full statistics table (stats.csv)</summary>"
-                     f"{_table_html(inputs.tables['stats'])}</details>")
+                     f"{table_html(stats)}</details>")
     return "\n".join(parts)
 
 
-def _compare_summary(table: pd.DataFrame) -> str:
-    from restitution.condition.compare import ci_summary
-
-    needed = {"inside_ci", "e_n_residual", "e_n_ci_low", "e_n_ci_high"}
-    if not needed <= set(table.columns):
-        return f"{len(table)} conditions compared."
-    rms = float(np.sqrt(np.nanmean(np.square(table["e_n_residual"].astype(float)))))
-    return (f"The simulated e_n lies inside the measured 95 % confidence interval for "
-            f"<b>{html.escape(ci_summary(table))}</b>; rms of measured minus "
-            f"simulated e_n: <b>{rms:.4f}</b>.")
+def _not_drawn_note(stats: pd.DataFrame | None) -> str:
+    """Why there is no e_n-vs-impact-velocity figure (Fig 10), when the speeds hardly differ."""
+    if stats is None or "v_impact_mean_m_s" not in stats or speeds_differ(stats):
+        return ""
+    v = stats["v_impact_mean_m_s"].dropna()
+    if v.empty:
+        return ""
+    return (f"<p class=\"note\">No figure of e_n against the impact velocity (Fig 10): every "
+            f"film and liquid was dropped at one speed (condition means {v.min():.2f}-{v.max():.2f} "
+            f"m/s; the figure is drawn when they span {SPEED_SPREAD:.0%} or more).</p>")
 
 
 def _fit_summary(fit: dict) -> str:
@@ -400,19 +387,29 @@ def _fit_summary(fit: dict) -> str:
             " The table shows the fitted model.")
 
 
-#: captions of the figures `stats` and `compare` write, by file-name prefix
+#: captions of the figures `stats` and `compare` write, by file-name prefix, in the order they
+#: are shown: each names the question the figure answers
 FIGURE_CAPTIONS = (
-    ("compare_fig11", "Fig 11: e_n against the layer thickness; measured means with their 95 % CI "
-                      "over the simulated curves"),
-    ("compare_fig12", "Fig 12: simulated energy taken by each force against the layer thickness"),
-    ("compare_fig13", "Fig 13: simulated bridge forces against the granule's height above the "
-                      "film, for the thickest measured layer that rebounds"),
-    ("en_vs_layer_thickness", "Fig 8: measured e_n against the layer thickness, one line per viscosity"),
-    ("en_vs_viscosity", "Fig 9: measured e_n against the viscosity, one line per layer thickness"),
-    ("en_vs_impact_velocity", "Fig 10: measured e_n against the impact velocity, one line per film "
-                              "and liquid"),
-    ("en_distribution", "e_n of every drop, per condition (box: quartiles; stuck drops at 0)"),
+    ("compare_fig11", "Does the model reproduce the measured e_n? Measured means (95 % CI) over "
+                      "the simulated e_n against the layer thickness, one colour per liquid (Fig 11)"),
+    ("compare_fig12", "Where does the impact energy go? Simulated energy taken by each force "
+                      "against the layer thickness (Fig 12)"),
+    ("compare_fig13", "How does the bridge pull on the moving granule? Simulated bridge forces "
+                      "against the granule's height above the film, static and dynamic, for the "
+                      "thickest measured layer that rebounds (Fig 13)"),
+    ("en_vs_layer_thickness", "How does e_n fall with the film thickness? Measured e_n per liquid (Fig 8)"),
+    ("en_vs_viscosity", "How does e_n fall with the viscosity? Measured e_n per film (Fig 9)"),
+    ("en_vs_impact_velocity", "Does e_n depend on the impact speed? Measured e_n per film and liquid (Fig 10)"),
+    ("en_distribution", "How much do the drops of a condition scatter? e_n of every drop "
+                        "(box: quartiles; stuck drops at 0)"),
 )
+
+
+def _caption_rank(stem: str) -> tuple[int, tuple]:
+    """Where a figure goes: in :data:`FIGURE_CAPTIONS` order, unknown ones after, by name."""
+    rank = next((i for i, (prefix, _) in enumerate(FIGURE_CAPTIONS) if stem.startswith(prefix)),
+                len(FIGURE_CAPTIONS))
+    return rank, natural_key(stem)
 
 
 def _caption(stem: str) -> str:
@@ -429,17 +426,18 @@ def _figures_body(paths: list[Path]) -> str:
         return "<p class=\"note\">No figures.</p>"
     return "\n".join(FIGURE.substitute(data=base64.b64encode(p.read_bytes()).decode("ascii"),
                                        alt=html.escape(p.stem), caption=html.escape(_caption(p.stem)))
-                     for p in paths)
+                     for p in sorted(paths, key=lambda p: _caption_rank(p.stem)))
 
 
 def _drop_entries(inputs: ReportInputs) -> list[tuple[str, dict | None]]:
-    """The drops of the gallery, in drops.csv order, with their rows: every drop of drops.csv,
-    then drops with figures but no row (no drops.csv)."""
+    """The drops of the gallery with their rows, in natural order of their names (``drop_2``
+    before ``drop_10``): every drop of drops.csv and the drops with figures but no row."""
     drops = inputs.tables.get("drops")
     rows = [] if drops is None or "video" not in drops else drops.to_dict("records")
     entries = [(str(r["video"]), r) for r in rows]
     listed = {video for video, _ in entries}
-    return entries + [(video, None) for video in inputs.drop_figures if video not in listed]
+    entries += [(video, None) for video in inputs.drop_figures if video not in listed]
+    return sorted(entries, key=lambda entry: natural_key(entry[0]))
 
 
 def _gallery_body(inputs: ReportInputs, entries: list[tuple[str, dict | None]], page_dir: Path) -> str:
@@ -450,7 +448,7 @@ def _gallery_body(inputs: ReportInputs, entries: list[tuple[str, dict | None]], 
         columns = [c for c in DROP_COLUMNS if c in drops]
         shown = pd.DataFrame([row for _, row in entries if row is not None], columns=list(drops.columns))
         parts.append(f"<details><summary>Per-drop table ({len(shown)} drops)</summary>"
-                     f"{_table_html(shown[columns])}</details>")
+                     f"{table_html(shown[columns], text_columns=('video', 'status', 'error'))}</details>")
     if not inputs.drop_figures:
         parts.append("<p class=\"note\">No per-drop figures.</p>")
     for video, row in entries:
@@ -458,7 +456,8 @@ def _gallery_body(inputs: ReportInputs, entries: list[tuple[str, dict | None]], 
         figures = "".join(LINKED_FIGURE.substitute(
             href=_link(p, page_dir), alt=html.escape(p.stem), caption=html.escape(_figure_kind(p.stem, video)))
             for p in paths)
-        parts.append(f"<div class=\"drop\"><h4>{html.escape(video)}"
+        failed = row is not None and str(row.get("status")) != "ok"
+        parts.append(f"<div class=\"drop{' failed' if failed else ''}\"><h4>{html.escape(video)}"
                      f"<span class=\"note\">{_drop_line(row)}</span></h4>"
                      f"<div class=\"row\">{figures}</div></div>")
     return "\n".join(parts)
@@ -515,7 +514,7 @@ def _drop_line(row: dict | None) -> str:
     if row is None:
         return ""
     if str(row.get("status")) != "ok":
-        return f" &mdash; {html.escape(str(row.get('status')))}: {html.escape(str(row.get('error', '')))}"
+        return f" &mdash; failed: {html.escape(failure_reason(row))}"
     if parse_flag(row.get("stuck")):
         return " &mdash; stuck (e_n = 0)"
     return f" &mdash; e_n = {_number(row.get('e_n'))} ± {_number(row.get('e_n_err'))}"
@@ -530,46 +529,25 @@ def _number(value: object) -> str:
 
 
 def _settings_body(inputs: ReportInputs) -> str:
+    """The run's settings files, the software versions and the folder's files, each folded."""
     parts = []
     for name, content in inputs.settings.items():
         text = html.escape(json.dumps(content, indent=2, sort_keys=True, default=str), quote=False)
-        parts.append(f"<h3>{name}.json</h3><pre>{text}</pre>")
+        parts.append(f"<details><summary>{html.escape(name)}.json: {SETTINGS_FILES.get(name, 'settings')}"
+                     f"</summary><pre>{text}</pre></details>")
     versions = {"python": platform.python_version(), "platform": platform.platform()}
     versions.update({name: distribution_version(name, missing="not installed")
                      for name in REPORTED_PACKAGES})
     rows = "".join(f"<tr><th class=\"text\">{html.escape(k)}</th>"
                    f"<td class=\"text\">{html.escape(v)}</td></tr>" for k, v in versions.items())
-    parts.append(f"<h3>Software used for this report</h3><table>{rows}</table>")
+    parts.append(f"<details><summary>Software used for this report</summary><table>{rows}</table></details>")
     files = sorted(p.relative_to(inputs.run_dir).as_posix()
                    for p in inputs.run_dir.glob("*") if p.is_file())
-    parts.append("<h3>Files in the results folder</h3><pre>"
-                 + html.escape("\n".join(files)) + "</pre>")
+    parts.append("<details><summary>Files in the results folder</summary><pre>"
+                 + html.escape("\n".join(files)) + "</pre></details>")
     return "\n".join(parts)
 
 
-def _table_html(table: pd.DataFrame) -> str:
-    """The table as HTML, every cell escaped; floats to 4 significant digits, missing values
-    empty, text cut after :data:`MAX_CELL_CHARS` characters (the page must not grow with the
-    number of drops). Written directly: pandas' ``to_html`` takes ~25 ms per 100 rows, which a gallery
-    of 10,000 drops pays 100 times."""
-    def cell(value: object) -> str:
-        if isinstance(value, float):
-            return _format_number(value)
-        if value is None or value is pd.NA or value is pd.NaT:
-            return ""
-        text = str(value)
-        if len(text) > MAX_CELL_CHARS:  # e.g. stats.csv's list of a condition's videos
-            return (f"{html.escape(text[:MAX_CELL_CHARS])}&hellip; <span class=\"note\">"
-                    f"({len(text) - MAX_CELL_CHARS} more characters in the CSV file)</span>")
-        return html.escape(text)
-
-    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in table.columns)
-    rows = "".join("<tr>" + "".join(f"<td>{cell(v)}</td>" for v in values) + "</tr>"
-                   for values in table.itertuples(index=False, name=None))
-    return f'<div class="scroll"><table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table></div>'
-
-
-def _format_number(value: float) -> str:
-    if not np.isfinite(value):
-        return "" if np.isnan(value) else str(value)
-    return f"{value:.4g}"
+#: what each settings file holds, for its folded heading
+SETTINGS_FILES = {"run": "settings, inputs and versions of process and stats",
+                  "compare": "model parameters, rupture rule and fit of compare"}

@@ -29,14 +29,18 @@ def chromium_path() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def browser_render_status(chromium: str, page: Path, user_data_dir: Path) -> dict[str, str]:
+def browser_render_status(chromium: str, page: Path, user_data_dir: Path, *,
+                          window: str | None = None) -> dict[str, str]:
     """Load ``page`` in headless Chromium and read back the report's ``#render-status``.
 
     The page's own load handler writes how many images decoded (``img.complete &&
-    naturalWidth > 0``) and how many script errors happened into that element; the DOM is
-    dumped after the load event has run (virtual time budget).
+    naturalWidth > 0``), how many script errors happened and where the failed-recordings
+    block lies (``failed-top``, ``failed-bottom``, ``window-height``, CSS px) into that element;
+    the DOM is dumped after the load event has run (virtual time budget). ``window`` is the
+    browser's window size, e.g. ``"1280,900"``.
     """
-    command = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={user_data_dir}",
+    size = [f"--window-size={window}"] if window else []
+    command = [chromium, *CHROMIUM_FLAGS, *size, f"--user-data-dir={user_data_dir}",
                "--virtual-time-budget=10000", "--dump-dom", page.resolve().as_uri()]
     done = subprocess.run(command, capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 0, done.stderr[-2000:]

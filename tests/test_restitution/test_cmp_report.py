@@ -66,7 +66,7 @@ def test_failed_recordings_come_first_with_their_reasons(tmp_path: Path) -> None
     drops.loc[1, ["status", "error"]] = ["error", "thin_02.avi: file is truncated"]
     drops.to_csv(run_dir / "drops.csv", index=False)
     text = write_report(run_dir).read_text(encoding="utf-8")
-    failed = text.index('<section id="failed">')
+    failed = text.index('<section id="failed"')
     assert failed < text.index('<section id="conditions">')
     assert "1 of 3" in text[failed:] and "thin_02.avi: file is truncated" in text[failed:]
 
@@ -177,5 +177,6 @@ def test_figures_of_stats_and_compare_carry_a_caption_saying_what_they_show(tmp_
     page = write_report(run_dir).read_text(encoding="utf-8")
     captions = re.findall(r"<figcaption>(.*?)</figcaption>", page, re.S)
     fig11 = next(c for c in captions if "compare_fig11_e_n_vs_layer.png" in c)
-    assert fig11.startswith("Fig 11: e_n against the layer thickness")  # was the bare file stem
+    # the question the figure answers, then what it shows (it was the bare file stem)
+    assert fig11.startswith("Does the model reproduce the measured e_n?") and "(Fig 11)" in fig11
     assert "stats_e_n_vs_layer" in captions  # a figure of unknown kind keeps its name
