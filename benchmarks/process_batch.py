@@ -188,7 +188,7 @@ def _time_split(paths: list[Path]) -> dict[str, float]:
                     t1 = time.perf_counter()
                     track, meta = track_recording(replace(kept, frames=timed))
                     t2 = time.perf_counter()
-                    kin = to_physical(track, meta, mm_per_px=rec.mm_per_px, frame_cols=rec.frames.shape[1],
+                    kin = to_physical(track, meta, mm_per_px=rec.mm_per_px,
                                       granule_diameter_mm=rec.conditions.get("granule_diameter_mm"))
                     fit = fit_impact(kin)
                     t3 = time.perf_counter()

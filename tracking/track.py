@@ -135,11 +135,16 @@ class TrackMeta:
     Attributes
     ----------
     wall_row_px : float
-        Row of the wall's top edge at the middle column, px.
+        Row of the wall's top edge at the column ``col_ref_px``, px.
     surface_row_px : float
-        Row of the film surface at the middle column, px (``== wall_row_px`` for a dry wall).
+        Row of the film surface at the column ``col_ref_px``, px (``== wall_row_px`` for a dry
+        wall).
     tilt_rad : float
-        Tilt of the wall and surface lines against the image rows, rad.
+        Tilt of the wall and surface lines against the image rows, rad (positive: the lines
+        descend to the right).
+    col_ref_px : float
+        Column at which the two rows are given: the view's middle column ``(cols - 1) / 2``, px.
+        With the rows and the tilt it is the whole of each line (:meth:`surface_row_at`).
     dry : bool
         No film band was found (or none was expected).
     rupture_frame : int or None
@@ -168,6 +173,7 @@ class TrackMeta:
     wall_row_px: float
     surface_row_px: float
     tilt_rad: float
+    col_ref_px: float
     dry: bool
     rupture_frame: int | None
     rupture_t_s: float
@@ -179,6 +185,10 @@ class TrackMeta:
     elapsed_s: float
     moved_px: float = math.nan
     static: bool = False
+
+    def surface_row_at(self, col_px: float | np.ndarray) -> float | np.ndarray:
+        """Row of the film surface (the wall if dry) at column ``col_px`` (a number or an array), px."""
+        return self.surface_row_px + np.tan(self.tilt_rad) * (np.asarray(col_px, dtype=float) - self.col_ref_px)
 
 
 #: Sub-sampling step of the coarse search for the granule, px.
@@ -804,7 +814,7 @@ def _meta(track: pd.DataFrame, lines: SceneLines, dry: bool, n: int, loop: _Loop
         radius, radius_err = math.nan, math.nan
     return TrackMeta(
         wall_row_px=lines.wall_row_px, surface_row_px=lines.surface_row_px, tilt_rad=lines.tilt_rad,
-        dry=dry, rupture_frame=None if rupture is None else rupture.frame,
+        col_ref_px=lines.col_ref_px, dry=dry, rupture_frame=None if rupture is None else rupture.frame,
         rupture_t_s=math.nan if rupture is None else rupture.t_s,
         rupture_t_err_s=math.nan if rupture is None else rupture.t_err_s,
         radius_free_px=radius, radius_free_err_px=radius_err, n_frames=n, n_decoded=loop.n_decoded,

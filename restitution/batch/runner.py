@@ -278,7 +278,6 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
                 track, meta, mm_per_px=rec.mm_per_px,
                 granule_diameter_mm=conditions.get("granule_diameter_mm"),
                 granule_diameter_err_mm=None if spread is None else float(spread.value),
-                frame_cols=viewed.frames.shape[1],
             )
             fit = fit_impact(kin, settings.fit)
             row.update(fit.as_row())

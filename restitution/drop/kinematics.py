@@ -196,7 +196,6 @@ def to_physical(
     *,
     mm_per_px: float | None = None,
     granule_diameter_mm: float | None = None,
-    frame_cols: int | None = None,
     granule_diameter_err_mm: float | None = None,
 ) -> Kinematics:
     """Convert a Track (pixels, frames) into the paper's kinematics (SI).
@@ -207,18 +206,15 @@ def to_physical(
         Track table of :func:`tracking.track.track_recording` (CONTRACTS.md section 4). Rows
         whose ``quality`` is ``"lost"`` or whose ``row_px`` is NaN are dropped.
     meta : tracking.track.TrackMeta
-        Tracker summary: ``surface_row_px``, ``wall_row_px``, ``radius_free_px``, ``dry``,
-        ``rupture_t_s``, ``rupture_t_err_s``.
+        Tracker summary: the surface line (``surface_row_px``, ``tilt_rad``, ``col_ref_px``:
+        evaluated at the granule's column, :meth:`~tracking.track.TrackMeta.surface_row_at`),
+        ``wall_row_px``, ``radius_free_px``, ``dry``, ``rupture_t_s``, ``rupture_t_err_s``.
     mm_per_px : float, optional
         Known scale, mm per pixel.
     granule_diameter_mm : float, optional
         Known granule diameter, mm, to calibrate the scale when ``mm_per_px`` is None.
     granule_diameter_err_mm : float, optional
         Spread of the granules' diameter, mm (see :func:`calibrate_scale`).
-    frame_cols : int, optional
-        Frame width, px. When given, the tilted surface line (``meta.tilt_rad``, through
-        ``surface_row_px`` at the middle column ``(frame_cols - 1) / 2``) is evaluated at the
-        granule's column; otherwise the surface is taken as level.
 
     Returns
     -------
@@ -257,10 +253,9 @@ def to_physical(
     rows = track.loc[usable].sort_values("t_s")
     s = scale.m_per_px
     surface = np.full(len(rows), surface_row)
-    tilt = float(meta.tilt_rad)
-    if frame_cols is not None and np.isfinite(tilt) and "col_px" in rows.columns:
-        offset = np.tan(tilt) * (rows["col_px"].to_numpy(dtype=float) - (frame_cols - 1) / 2.0)
-        surface = surface + np.nan_to_num(offset)
+    if "col_px" in rows.columns:
+        tilted = meta.surface_row_at(rows["col_px"].to_numpy(dtype=float))
+        surface = np.where(np.isfinite(tilted), tilted, surface)  # no column or no tilt: the level line
     x_m = (rows["row_px"].to_numpy(dtype=float) + radius_px - surface) * s
     t_s = rows["t_s"].to_numpy(dtype=float)
     row_err = _column(rows, "row_err_px", np.nan).to_numpy(dtype=float)

@@ -103,7 +103,7 @@ def make_drop(
         rupture_t, rupture_err, rupture_frame = np.nan, np.nan, None
     meta = TrackMeta(
         wall_row_px=surface_row + layer_m / m_per_px, surface_row_px=surface_row, tilt_rad=0.0,
-        dry=dry, rupture_frame=rupture_frame, rupture_t_s=rupture_t, rupture_t_err_s=rupture_err,
+        col_ref_px=127.5, dry=dry, rupture_frame=rupture_frame, rupture_t_s=rupture_t, rupture_t_err_s=rupture_err,
         radius_free_px=radius_px, radius_free_err_px=0.02, n_frames=n_frames, n_decoded=n_frames,
         elapsed_s=0.0,
     )

@@ -67,7 +67,7 @@ def test_the_key_frame_strip_decodes_no_frame_again(tmp_path: Path) -> None:
         kept = keep_frames(rec)
         track, meta = track_recording(kept)
         kin = to_physical(track, meta, mm_per_px=rec.mm_per_px,
-                          granule_diameter_mm=rec.conditions.get("granule_diameter_mm"), frame_cols=rec.frames.shape[1])
+                          granule_diameter_mm=rec.conditions.get("granule_diameter_mm"))
         fit = fit_impact(kin)
         decoded = len(counting.reads)
         assert kept.frames.kept >= set(track["frame"])

@@ -13,7 +13,7 @@ from tracking.track import TrackMeta
 
 
 def _meta(**kw) -> TrackMeta:
-    base = dict(wall_row_px=480.0, surface_row_px=472.0, tilt_rad=0.0, dry=False, rupture_frame=None,
+    base = dict(wall_row_px=480.0, surface_row_px=472.0, tilt_rad=0.0, col_ref_px=127.5, dry=False, rupture_frame=None,
                 rupture_t_s=np.nan, rupture_t_err_s=np.nan, radius_free_px=35.0, radius_free_err_px=0.1,
                 n_frames=3, n_decoded=3, elapsed_s=0.0)
     base.update(kw)
@@ -75,7 +75,10 @@ def test_a_tilted_surface_is_evaluated_at_the_granule_column() -> None:
     # to the right; a granule 100 px right of the middle touches it 1 px higher up
     tilt = float(np.arctan(-0.01))
     track = _track([436.0]).assign(col_px=227.5)
-    level = to_physical(track, _meta(tilt_rad=tilt), mm_per_px=0.025)
-    tilted = to_physical(track, _meta(tilt_rad=tilt), mm_per_px=0.025, frame_cols=256)
+    level = to_physical(track, _meta(), mm_per_px=0.025)
+    tilted = to_physical(track, _meta(tilt_rad=tilt), mm_per_px=0.025)
     assert level.table["x_m"].iloc[0] == pytest.approx(-1 * 25e-6)
     assert tilted.table["x_m"].iloc[0] == pytest.approx(0.0, abs=1e-12)
+    # the same line given at another reference column
+    shifted = _meta(tilt_rad=tilt, col_ref_px=27.5, surface_row_px=473.0)
+    assert to_physical(track, shifted, mm_per_px=0.025).table["x_m"].iloc[0] == pytest.approx(0.0, abs=1e-12)

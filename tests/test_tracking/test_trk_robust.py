@@ -54,8 +54,7 @@ def analyse(path: Path) -> tuple[dict, object]:
     with open_recording(path) as rec:
         track, meta = track_recording(rec)
         kin = to_physical(track, meta, mm_per_px=rec.mm_per_px,
-                          granule_diameter_mm=rec.conditions.get("granule_diameter_mm"),
-                          frame_cols=rec.frames.shape[1])
+                          granule_diameter_mm=rec.conditions.get("granule_diameter_mm"))
     return truth, fit_impact(kin)
 
 
