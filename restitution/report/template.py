@@ -8,7 +8,8 @@ sheets from the network), so they open the same offline or from an archive of th
 The small inline script only *checks* the page: it records JavaScript errors and, once the
 page has loaded, writes into the hidden ``#render-status`` element how many figures decoded and
 where the failed-recordings block lies on the page (its top and bottom, CSS px) and the size
-of the window's viewport (the fold is at its height). The headless-browser tests (``tests/test_restitution/test_cmp_report.py``)
+of the window's viewport (the fold is at its height), and how far the headline table of the
+conditions runs past its box (0: all its columns in view). The headless-browser tests (``tests/test_restitution/test_cmp_report.py``)
 read that element back; a reader never sees it.
 """
 
@@ -74,6 +75,11 @@ window.addEventListener("load", function () {
   status.setAttribute("data-errors", String(window.wetimpactErrors.length));
   status.setAttribute("data-window-width", String(window.innerWidth));
   status.setAttribute("data-window-height", String(window.innerHeight));
+  var headline = document.querySelector("table.headline");
+  if (headline) {  /* how far the headline table runs past its box (0: every column in view) */
+    var box = headline.parentNode;
+    status.setAttribute("data-headline-overflow", String(box.scrollWidth - box.clientWidth));
+  }
   var failed = document.getElementById("failed");
   if (failed) {
     var box = failed.getBoundingClientRect();

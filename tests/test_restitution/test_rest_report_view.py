@@ -74,8 +74,9 @@ def test_failure_reason_keeps_a_message_that_does_not_start_with_the_path() -> N
     assert failure_reason({"error": float("nan"), "path": "/x/a.avi"}) == ""
 
 
-def test_the_headline_table_holds_the_key_numbers_of_every_condition() -> None:
-    compare = pd.DataFrame({
+def _compare_table() -> pd.DataFrame:
+    """compare.csv of four conditions, with every column compare writes."""
+    return pd.DataFrame({
         "condition": ["h500", "dry", "h200_eta50", "h200"], "layer_thickness_mm": [0.5, 0.0, 0.2, 0.2],
         "viscosity_mPas": [4.5, float("nan"), 50.0, 4.5], "surface_tension_mN_m": [43.6, float("nan"), 43.6, 43.6],
         "n_ok": [3, 3, 3, 3], "v_impact_m_s": [2.36] * 4, "e_n_mean": [0.53, 0.748, 0.0, 0.62],
@@ -84,9 +85,16 @@ def test_the_headline_table_holds_the_key_numbers_of_every_condition() -> None:
         "inside_ci": [False, True, True, True], "rupture_height_mm": [2.1, float("nan"), float("nan"), 2.15],
         "rupture_height_mm_sim": [2.1, float("nan"), float("nan"), 1.9], "stuck_fraction": [0.0, 0.0, 1.0, 0.0],
         "stuck_sim": [False, False, True, False], "sim_status": 0, "sim_message": "ok"})
-    stats = compare[["condition", "layer_thickness_mm", "viscosity_mPas", "surface_tension_mN_m"]].assign(
+
+
+def _stats_table(compare: pd.DataFrame) -> pd.DataFrame:
+    return compare[["condition", "layer_thickness_mm", "viscosity_mPas", "surface_tension_mN_m"]].assign(
         n=[3, 3, 3, 5], n_failed=[0, 0, 0, 2], n_stuck=[0, 0, 3, 0])
-    html = conditions_table(compare, stats)
+
+
+def test_the_headline_table_holds_the_key_numbers_of_every_condition() -> None:
+    compare = _compare_table()
+    html = conditions_table(compare, _stats_table(compare))
     headers = re.findall(r"<th[^>]*>([^<]*)</th>", html)
     assert headers == ["condition", "h_s (µm)", "η (mPa·s)", "drops measured", "v (m/s)",
                        "e_n measured [95 % CI]", "e_n simulated", "stuck: measured / simulated",
@@ -125,3 +133,19 @@ def test_the_failed_recordings_are_above_the_fold_at_1280_px(tmp_path: Path) -> 
                                  "<section id=\"failed\"", 1), encoding="utf-8")
     status = browser_render_status(chromium, page, tmp_path / "profile2", window="1280,900")
     assert int(status["failed-bottom"]) > int(status["window-height"]), status
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(chromium_path() is None, reason="chromium not installed")
+def test_every_column_of_the_headline_table_is_in_view_at_1280_px(tmp_path: Path) -> None:
+    run_dir = make_results_folder(tmp_path / "res")
+    compare = _compare_table()
+    compare["condition"] = [f"{c}um_eta4.5mPas_v2.36" for c in compare["condition"]]  # the sample's names
+    compare.to_csv(run_dir / "compare.csv", index=False)
+    _stats_table(compare).to_csv(run_dir / "stats.csv", index=False)
+    page = write_report(run_dir)
+    status = browser_render_status(chromium_path(), page, tmp_path / "profile", window="1280,900")
+    assert status["headline-overflow"] == "0", status
+    # the check can fail: in a 700 px window the same table runs past its box
+    status = browser_render_status(chromium_path(), page, tmp_path / "profile2", window="700,900")
+    assert int(status["headline-overflow"]) > 0, status
