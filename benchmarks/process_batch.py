@@ -165,7 +165,7 @@ def _time_split(paths: list[Path]) -> dict[str, float]:
     """Seconds per stage of one serial pass over ``paths``, decoding ahead off, figures on."""
     from dataclasses import replace
 
-    from restitution.batch.runner import ProcessSettings, _physical_table, order_columns, _write_tables
+    from restitution.batch.runner import ProcessSettings, _physical_table, _write_tables, drops_table
     from restitution.drop.figures import save_drop_figures
     from restitution.drop.fit import fit_impact
     from restitution.drop.frame_keeper import keep_frames
@@ -192,7 +192,7 @@ def _time_split(paths: list[Path]) -> dict[str, float]:
                                       granule_diameter_mm=rec.conditions.get("granule_diameter_mm"))
                     fit = fit_impact(kin)
                     t3 = time.perf_counter()
-                    write_table(out / "tracks" / f"d{k}.csv", _physical_table(track, kin.table))
+                    write_table(out / "tracks" / f"d{k}.csv", _physical_table(f"d{k}", track, kin.table))
                     row = {"video": f"d{k}", "status": "ok", **fit.as_row()}
                     store_cached_row(out, f"d{k}", "key", row)
                     t4 = time.perf_counter()
@@ -206,7 +206,7 @@ def _time_split(paths: list[Path]) -> dict[str, float]:
                 split["per-drop tables"] += t4 - t3
                 split["figures"] += t5 - t4
             t6 = time.perf_counter()
-            _write_tables(out, order_columns(pd.DataFrame(rows)))
+            _write_tables(out, drops_table(rows)[0])
             split["batch tables"] = time.perf_counter() - t6
     finally:
         set_decode_ahead(True)

@@ -23,6 +23,8 @@ from typing import Any
 
 import pandas as pd
 
+from restitution import tables
+
 #: sub-folder of DIR holding one JSON result per recording (row + input key)
 CACHE_DIR = "cache"
 
@@ -113,14 +115,10 @@ def read_csv_table(path: Path, error: type[Exception]) -> pd.DataFrame:
         raise error(f"{path}: not a readable CSV table ({exc})") from exc
 
 
-#: drops.csv columns that hold numbers (results in lab units and the physical condition
-#: fields): a hand-edited cell that is not a number is reported by :func:`checked_numbers`.
-NUMERIC_DROP_COLUMNS = (
-    "e_n", "e_n_err", "e_n_err_fit", "e_n_err_window", "v_impact_m_s", "v_impact_err_m_s",
-    "v_rebound_m_s", "v_rebound_err_m_s", "t_impact_ms", "t_rupture_ms", "rupture_height_mm",
-    "mm_per_px", "fps", "layer_thickness_mm", "viscosity_mPas", "surface_tension_mN_m",
-    "liquid_density_kg_m3", "granule_diameter_mm", "granule_density_kg_m3",
-)
+#: drops.csv columns that hold numbers (results, their diagnostics and the physical condition
+#: fields; :data:`restitution.tables.DROPS`): a hand-edited cell that is not a number is reported by
+#: :func:`checked_numbers`.
+NUMERIC_DROP_COLUMNS = tables.DROPS.names(dtypes=("float", "int"))
 #: Result columns a drops.csv of an older version (or edited by hand) may lack: read as NaN.
 OPTIONAL_DROP_COLUMNS = ("e_n_err", "rupture_height_mm")
 
@@ -158,6 +156,38 @@ def checked_numbers(drops: pd.DataFrame, path: Path, error: type[Exception]) -> 
         if column not in drops.columns:
             drops[column] = math.nan
     return drops
+
+
+def recorded_conditions(run_dir: Path, error: type[Exception]) -> list[str] | None:
+    """The condition columns ``wetimpact process`` recorded in DIR/run.json.
+
+    Parameters
+    ----------
+    run_dir : Path
+        A results folder.
+    error : type of Exception
+        Raised, naming run.json, when the file is there but is not a run record.
+
+    Returns
+    -------
+    list of str or None
+        run.json's ``condition_columns``; None when DIR has no run.json or its run.json does
+        not list them (a drops.csv made otherwise: :func:`restitution.tables.drop_conditions`
+        then takes the conditions :data:`restitution.tables.DROPS` declares).
+    """
+    path = Path(run_dir) / "run.json"
+    if not path.is_file():
+        return None
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise error(f"{path}: not a readable run record ({exc})") from exc
+    listed = info.get("condition_columns") if isinstance(info, dict) else None
+    if listed is None:
+        return None
+    if not (isinstance(listed, list) and all(isinstance(c, str) for c in listed)):
+        raise error(f"{path}: condition_columns is not a list of column names: {listed!r}")
+    return listed
 
 
 #: How a true cell of a results table reads back: pandas writes True / 1.0, a user may type
@@ -297,10 +327,21 @@ def cache_path(out_dir: Path, video: str) -> Path:
     return Path(out_dir) / CACHE_DIR / f"{video}.json"
 
 
+#: key of a drops row (as :func:`restitution.batch.runner.process_one` returns it and the cache
+#: keeps it) under which the condition fields of the recording's metadata stand, by name
+CONDITIONS_KEY = "conditions"
+
+
+def _with_nan(values: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: (float("nan") if v is None else v) for k, v in values.items()}
+
+
 def load_cached_row(out_dir: Path, video: str, key: str) -> dict[str, Any] | None:
     """The cached drops row of ``video`` if it was made from the same inputs (``key``), else None.
 
-    Error rows are never reused (a failure may be transient or fixed by now).
+    Error rows are never reused (a failure may be transient or fixed by now), nor rows without
+    their condition fields under :data:`CONDITIONS_KEY` (cached by an older version, which
+    mixed them into the row: which of its keys were conditions is not known).
     """
     path = cache_path(out_dir, video)
     try:
@@ -308,9 +349,10 @@ def load_cached_row(out_dir: Path, video: str, key: str) -> dict[str, Any] | Non
     except (OSError, ValueError):
         return None
     row = data.get("row")
-    if data.get("key") != key or not isinstance(row, dict) or row.get("status") != "ok":
+    if (data.get("key") != key or not isinstance(row, dict) or row.get("status") != "ok"
+            or not isinstance(row.get(CONDITIONS_KEY), dict)):
         return None
-    return {k: (float("nan") if v is None else v) for k, v in row.items()}
+    return {**_with_nan(row), CONDITIONS_KEY: _with_nan(row[CONDITIONS_KEY])}
 
 
 def store_cached_row(out_dir: Path, video: str, key: str, row: Mapping[str, Any]) -> Path:

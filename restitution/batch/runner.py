@@ -14,21 +14,22 @@ import logging
 import signal
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import pandas as pd
 
+from restitution import tables
 from restitution.errors import ProcessError
-from restitution.drop.figures import drop_figure_paths, save_drop_figures
+from restitution.drop.figures import FIGURE_SUFFIXES, drop_figure_paths, save_drop_figures
 from restitution.batch.executor import SchedulerLost, open_executor, run_tasks, stop_on_signals
 from restitution.drop.fit import FitSettings, fit_impact
 from restitution.drop.frame_keeper import keep_frames
 from restitution.drop.kinematics import to_physical
 from restitution.outputs import (
+    CONDITIONS_KEY,
     cache_path,
     distribution_version,
     input_key,
@@ -47,22 +48,6 @@ if TYPE_CHECKING:
     from tracking.track import TrackSettings
 
 log = logging.getLogger(__name__)
-
-#: the drops.csv columns that come first, in this order (condition fields follow them)
-LEADING_COLUMNS = (
-    "video", "status", "error", "warning", "e_n", "e_n_err", "v_impact_m_s", "v_rebound_m_s", "stuck",
-    "t_impact_ms", "t_rupture_ms", "rupture_height_mm", "mm_per_px", "scale_source", "fps",
-    "fps_source",
-)
-#: further result columns, after the condition fields
-TRAILING_COLUMNS = (
-    "e_n_err_fit", "e_n_err_window", "v_impact_err_m_s", "v_rebound_err_m_s", "rupture_source", "dry",
-    "layer_thickness_image_mm", "granule_diameter_image_mm", "n_approach", "n_rebound", "a_approach_m_s2",
-    "a_approach_err_m_s2", "a_rebound_m_s2", "a_rebound_err_m_s2", "n_frames", "track_file", "figure_files",
-    "elapsed_s", "path",
-)
-RESULT_COLUMNS = frozenset(LEADING_COLUMNS + TRAILING_COLUMNS)
-
 
 @dataclass(frozen=True)
 class ProcessSettings:
@@ -185,11 +170,20 @@ def video_names(paths: Sequence[Path]) -> list[str]:
     return unique
 
 
-def _physical_table(track: pd.DataFrame, kin_table: pd.DataFrame) -> pd.DataFrame:
-    """The per-drop table written to tracks/: the Track plus x (mm) and v (m/s)."""
-    extra = pd.DataFrame({"frame": kin_table["frame"], "x_mm": kin_table["x_m"] * 1e3,
-                          "v_m_s": kin_table["v_m_s"]})
-    return track.merge(extra, on="frame", how="left")
+def _physical_table(video: str, track: pd.DataFrame, kin_table: pd.DataFrame) -> pd.DataFrame:
+    """The per-drop table written to tracks/ (:data:`restitution.tables.TRACK`): the video, the
+    Track, and x (m) and v (m/s) of the frames the kinematics use."""
+    table = track.merge(kin_table[["frame", "x_m", "v_m_s"]], on="frame", how="left")
+    return table.assign(video=video)[list(tables.TRACK.names())]
+
+
+#: drops.csv columns naming a drop's figures, one per kind of :func:`restitution.drop.figures.drop_figure_paths`
+FIGURE_COLUMNS = {kind: f"figure_{kind}_file" for kind in FIGURE_SUFFIXES}
+
+
+def _is_result(key: str) -> bool:
+    """Whether drops.csv declares ``key`` as a column other than a condition field."""
+    return tables.DROPS.role(key) not in (None, tables.CONDITION)
 
 
 def _conditions_from_files(path: Path, settings: ProcessSettings) -> dict[str, Any]:
@@ -201,7 +195,7 @@ def _conditions_from_files(path: Path, settings: ProcessSettings) -> dict[str, A
         fields = condition_fields(resolve_metadata(path, {}, given, require_fps=False))
     except Exception:  # the metadata may be as broken as the recording: then there is none
         return {}
-    return {key: value for key, value in fields.items() if key not in RESULT_COLUMNS}
+    return {key: value for key, value in fields.items() if not _is_result(key)}
 
 
 def _checked_conditions(rec: Any) -> dict[str, Any]:
@@ -215,7 +209,7 @@ def _checked_conditions(rec: Any) -> dict[str, Any]:
         Naming the file that holds the key.
     """
     conditions = dict(rec.conditions)
-    clash = sorted(set(conditions) & RESULT_COLUMNS)
+    clash = sorted(key for key in conditions if _is_result(key))
     if clash:
         key = clash[0]
         raise RecordingError(rec.metadata[key].origin,
@@ -253,7 +247,9 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
     Returns
     -------
     dict
-        The drops row: ``status`` "ok" or "error" with ``error`` saying why.
+        The drops row: ``status`` "ok" or "error" with ``error`` saying why, and under
+        :data:`restitution.outputs.CONDITIONS_KEY` the condition fields the recording's
+        metadata gave (``{name: value}``; :func:`drops_table` makes them columns).
     """
     from tracking.io import open_recording
     from tracking.track import track_recording
@@ -269,7 +265,8 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
         overrides = {"granule_diameter_mm": settings.granule_diameter_mm} if settings.granule_diameter_mm else None
         with open_recording(Path(path), fps=settings.fps, mm_per_px=settings.mm_per_px, overrides=overrides) as rec:
             conditions = _checked_conditions(rec)
-            row.update(conditions, fps=rec.fps, fps_source=rec.fps_source, n_frames=rec.n_frames)
+            row.update(fps=rec.fps, fps_source=rec.fps_source, n_frames=rec.n_frames)
+            row[CONDITIONS_KEY] = conditions
             viewed = rec.with_view(settings.view if settings.view is not None else rec.view)
             tracked = keep_frames(viewed) if settings.figures else viewed  # the overlay reuses its frames
             track, meta = track_recording(tracked, settings=settings.track)
@@ -290,14 +287,16 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
                 granule_diameter_image_mm=2.0 * float(meta.radius_free_px) * kin.scale.m_per_px * 1e3,
             )
             track_file = out / "tracks" / f"{video}.csv"
-            write_table(track_file, _physical_table(track, kin.table))
+            write_table(track_file, _physical_table(video, track, kin.table))
             row["track_file"] = str(track_file.relative_to(out))
             if settings.figures:
-                figures = save_drop_figures(out, video, tracked.frames, track, meta, kin, fit)
-                row["figure_files"] = ";".join(str(p.relative_to(out)) for p in figures)
+                save_drop_figures(out, video, tracked.frames, track, meta, kin, fit)
+                row.update({FIGURE_COLUMNS[kind]: str(p.relative_to(out))
+                            for kind, p in drop_figure_paths(out, video).items()})
     except Exception as exc:  # one bad recording must become an error row, never end the batch
         log.debug("recording %s failed", path, exc_info=True)
-        row = {**_conditions_from_files(Path(path), settings), **row}
+        if CONDITIONS_KEY not in row:
+            row[CONDITIONS_KEY] = _conditions_from_files(Path(path), settings)
         row.update(status="error", error=_error_text(Path(path), exc))
     row["elapsed_s"] = time.perf_counter() - start
     return row
@@ -336,19 +335,45 @@ def _crashed_row(path: Path, video: str, exc: BaseException) -> dict[str, Any]:
                      f"(finished recordings are skipped), with --jobs 1 to see which one fails"}
 
 
-def order_columns(drops: pd.DataFrame) -> pd.DataFrame:
-    """Leading result columns, then condition fields (sorted), then the trailing columns."""
-    for name in LEADING_COLUMNS:
-        if name not in drops.columns:
-            drops[name] = np.nan
-    conditions = sorted(c for c in drops.columns if c not in RESULT_COLUMNS)
-    trailing = [c for c in TRAILING_COLUMNS if c in drops.columns]
-    return drops[list(LEADING_COLUMNS) + conditions + trailing]
+def drops_table(rows: Sequence[Mapping[str, Any]]) -> tuple[pd.DataFrame, list[str]]:
+    """The drops table of a run's rows, laid out as :data:`restitution.tables.DROPS`.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Rows of :func:`process_one` (their condition fields under
+        :data:`restitution.outputs.CONDITIONS_KEY`; a row without them has none).
+
+    Returns
+    -------
+    drops : pandas.DataFrame
+        One row per recording: every declared column (NaN where a row has no value), the
+        condition fields (sorted by name) where DROPS puts them.
+    conditions : list of str
+        The condition columns: every condition field of any row.
+
+    Raises
+    ------
+    ValueError
+        A row holds a field that is neither a column of DROPS nor a condition field (a result
+        column added to the rows must be declared in restitution/tables.py first).
+    """
+    flat = [{**row.get(CONDITIONS_KEY, {}), **{k: v for k, v in row.items() if k != CONDITIONS_KEY}}
+            for row in rows]
+    conditions = sorted({name for row in rows for name in row.get(CONDITIONS_KEY, {})})
+    stray = tables.DROPS.undeclared(sorted({k for row in rows for k in row if k != CONDITIONS_KEY}))
+    if stray:
+        raise ValueError(f"drops rows hold {', '.join(stray)}: not a column of restitution.tables.DROPS "
+                         "nor a condition field; declare the column there")
+    return pd.DataFrame(flat, columns=tables.DROPS.layout(conditions)), conditions
 
 
-def condition_columns(drops: pd.DataFrame) -> list[str]:
-    """The condition fields of a drops table: every column that is not a result column."""
-    return [c for c in drops.columns if c not in RESULT_COLUMNS]
+def _native_loops() -> bool:
+    """Whether this process's tracker runs its compiled loops (tracking/_edgefit.c), for run.json;
+    False: their NumPy twins (``tracking.granule._native`` is None when the extension was not built)."""
+    from tracking import granule
+
+    return granule._native is not None
 
 
 def _versions() -> dict[str, str]:
@@ -362,19 +387,16 @@ def _versions() -> dict[str, str]:
     return found
 
 
-def _row_files(row: dict[str, Any]) -> list[str]:
-    """The per-drop files a drops row names (track table, figures), relative to DIR."""
-    figures = row.get("figure_files")
-    names = [str(row.get("track_file") or ""), *(figures.split(";") if isinstance(figures, str) else [])]
-    return [name for name in names if name and name != "nan"]
+def _row_files(row: dict[str, Any], figures: bool = True) -> list[str]:
+    """The per-drop files a drops row names (track table, and figures if asked for), relative to DIR."""
+    names = [row.get(key) for key in ("track_file", *(FIGURE_COLUMNS.values() if figures else ()))]
+    return [name for name in names if isinstance(name, str) and name]
 
 
 def _outputs_exist(root: Path, row: dict[str, Any], figures: bool) -> bool:
     """Whether every per-drop file of a cached row (track table, figures if wanted) is in ``root``."""
-    names = _row_files(row)
-    if not names or (figures and len(names) < 2):
-        return False
-    return all((root / name).is_file() for name in (names if figures else names[:1]))
+    names = _row_files(row, figures)
+    return len(names) == 1 + figures * len(FIGURE_COLUMNS) and all((root / name).is_file() for name in names)
 
 
 def _write_tables(folder: Path, drops: pd.DataFrame) -> bool:
@@ -541,7 +563,7 @@ def process_recordings(
             except (KeyboardInterrupt, SchedulerLost) as exc:
                 stop = exc
         done = sorted(run.rows)
-        drops = order_columns(pd.DataFrame([run.rows[i] for i in done]))
+        drops, conditions = drops_table([run.rows[i] for i in done])
         failed = drops[drops["status"] != "ok"]
         result = BatchResult(
             drops=drops, n_processed=sum(run.roots[i] == run.stage for i in done),
@@ -563,7 +585,8 @@ def process_recordings(
             "recordings": [str(p) for p in recordings],
             "recordings_left": [str(recordings[i]) for i in range(len(recordings)) if i not in run.rows],
             "skipped_inputs": [list(entry) for entry in result.skipped],
-            "condition_columns": condition_columns(drops),
+            "condition_columns": conditions,
+            "native": _native_loops(),
         })
     if isinstance(stop, SchedulerLost):
         raise BatchIncomplete(str(stop), result) from stop

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
+from restitution import tables
 from restitution.batch.runner import _crashed_row, _error_text, video_names
 from restitution.errors import ProcessError
 from restitution.batch.executor import open_executor, run_tasks
@@ -35,13 +36,7 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: Columns of track_summary.csv, in order.
-SUMMARY_COLUMNS = (
-    "video", "status", "error", "warning", "mode", "wall_row_px", "surface_row_px", "tilt_rad", "dry",
-    "rupture_frame", "rupture_t_s", "rupture_t_err_s", "radius_free_px", "radius_free_err_px", "moved_px",
-    "static", "n_tracked", "n_frames", "n_decoded", "fps", "fps_source", "track_file", "path", "elapsed_s",
-)
-SUMMARY_FILE = "track_summary.csv"
+SUMMARY_FILE = tables.TRACK_SUMMARY.file
 
 
 @dataclass(frozen=True)
@@ -104,7 +99,8 @@ def track_one(path: str, video: str, out_dir: str, settings: TrackOnlySettings) 
                        warning="; ".join(rec.warnings))
             viewed = rec.with_view(settings.view if settings.view is not None else rec.view)
             table = _neck(viewed, row) if settings.neck else _granule(viewed, row, settings.track)
-        table.insert(0, "video", video)
+        layout = tables.NECK_TRACK if settings.neck else tables.PIXEL_TRACK
+        table = table.assign(video=video)[list(layout.names())]
         track_file = Path(out_dir) / "tracks" / f"{video}.csv"
         write_table(track_file, table)
         row["track_file"] = str(track_file.relative_to(out_dir))
@@ -120,8 +116,8 @@ def _granule(viewed: Any, row: dict[str, Any], settings: TrackSettings) -> pd.Da
 
     track, meta = track_recording(viewed, settings=settings)
     row.update(wall_row_px=meta.wall_row_px, surface_row_px=meta.surface_row_px, tilt_rad=meta.tilt_rad,
-               dry=meta.dry, rupture_frame=meta.rupture_frame, rupture_t_s=meta.rupture_t_s,
-               rupture_t_err_s=meta.rupture_t_err_s, radius_free_px=meta.radius_free_px,
+               col_ref_px=meta.col_ref_px, dry=meta.dry, rupture_frame=meta.rupture_frame,
+               rupture_t_s=meta.rupture_t_s, rupture_t_err_s=meta.rupture_t_err_s, radius_free_px=meta.radius_free_px,
                radius_free_err_px=meta.radius_free_err_px, moved_px=meta.moved_px, static=meta.static,
                n_tracked=int((track["quality"] != "lost").sum()), n_decoded=meta.n_decoded)
     if meta.static:
@@ -158,14 +154,16 @@ def _check_out(out: Path) -> None:
 
 
 def order_summary(rows: list[dict[str, Any]]) -> pd.DataFrame:
-    """The summary rows as a table with :data:`SUMMARY_COLUMNS` in order."""
-    summary = pd.DataFrame(rows)
-    for name in SUMMARY_COLUMNS:
-        if name not in summary.columns:
-            summary[name] = math.nan if name not in ("error", "warning") else ""
-    for name in ("rupture_frame", "n_tracked", "n_frames", "n_decoded"):  # counts, empty when unknown
+    """The summary rows as a table laid out as :data:`restitution.tables.TRACK_SUMMARY`."""
+    stray = tables.TRACK_SUMMARY.undeclared(dict.fromkeys(k for row in rows for k in row))
+    if stray:
+        raise ValueError(f"summary rows hold {', '.join(stray)}: not a column of "
+                         "restitution.tables.TRACK_SUMMARY; declare the column there")
+    summary = pd.DataFrame([{"error": "", "warning": "", **row} for row in rows],
+                           columns=list(tables.TRACK_SUMMARY.names()))
+    for name in tables.TRACK_SUMMARY.names(dtypes=("int",)):  # counts and frames, empty when unknown
         summary[name] = pd.to_numeric(summary[name], errors="coerce").astype("Int64")
-    return summary[list(SUMMARY_COLUMNS)]
+    return summary
 
 
 def track_recordings(paths: Sequence[Path | str], out_dir: Path | str,

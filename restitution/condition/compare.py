@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from restitution.batch.runner import condition_columns as batch_condition_columns
+from restitution import tables
 from restitution.errors import CompareError
 from restitution.outputs import checked_numbers, parse_flag, read_csv_table, write_json, write_table
 from restitution.condition.stats import condition_groups, no_good_drops
@@ -49,12 +49,8 @@ REQUIRED_DROP_COLUMNS = ("video", "status", "e_n", "v_impact_m_s", "stuck")
 #: stats.csv columns compare needs
 REQUIRED_STATS_COLUMNS = ("e_n_mean", "e_n_ci_low", "e_n_ci_high")
 
-#: columns of compare.csv, in order (condition columns come first)
-COMPARE_COLUMNS = (
-    "n_ok", "v_impact_m_s", "e_n_mean", "e_n_ci_low", "e_n_ci_high", "e_n_sim",
-    "e_n_residual", "inside_ci", "rupture_height_mm", "rupture_height_mm_sim",
-    "stuck_fraction", "stuck_sim", "sim_status", "sim_message",
-)
+#: columns of compare.csv after the condition columns, in order (:data:`restitution.tables.COMPARE`)
+COMPARE_COLUMNS = tables.COMPARE.names()
 
 #: ``ImpactParams -> SimulationResult``; :func:`simulate.integrate.simulate_impact` by default
 Simulator = Callable[[ImpactParams], "SimulationResult"]
@@ -121,9 +117,14 @@ def _read_table(path: Path, required: Sequence[str], producer: str) -> pd.DataFr
 
 def ci_summary(table: pd.DataFrame) -> str:
     """How many simulated e_n lie inside the measured 95 % CI, counting only conditions that
-    have a CI (a condition with fewer than two good drops has none, so it is not a miss)."""
-    has_ci = np.isfinite(table["e_n_ci_low"].astype(float)) & np.isfinite(table["e_n_ci_high"].astype(float))
-    inside = table["inside_ci"].map(parse_flag).astype(bool) & has_ci
+    have a CI (a condition with fewer than two good drops has none, so it is not a miss).
+
+    Computed from ``e_n_sim``, ``e_n_ci_low`` and ``e_n_ci_high`` of a compare table (the
+    ``inside_ci`` it also holds is not read back)."""
+    low, high = table["e_n_ci_low"].astype(float), table["e_n_ci_high"].astype(float)
+    has_ci = np.isfinite(low) & np.isfinite(high)
+    sim = table["e_n_sim"].astype(float)
+    inside = has_ci & (sim >= low) & (sim <= high)
     text = f"{int(inside.sum())} of {int(has_ci.sum())} conditions"
     if not has_ci.all():
         text += f"; {int((~has_ci).sum())} with fewer than two good drops have no CI"
@@ -135,21 +136,29 @@ def condition_columns(drops: pd.DataFrame, stats: pd.DataFrame) -> list[str]:
 
     Parameters
     ----------
-    drops, stats : pandas.DataFrame
-        The per-drop and per-condition tables.
+    drops : pandas.DataFrame
+        The per-drop table.
+    stats : pandas.DataFrame
+        A per-condition table: stats.csv or a compare table (:func:`compare_conditions`).
 
     Returns
     -------
     list of str
-        The condition fields of drops.csv (see :func:`restitution.batch.runner.condition_columns`)
-        that are also columns of stats.csv.
+        The columns of ``stats`` that neither :data:`restitution.tables.STATS` nor
+        :data:`restitution.tables.COMPARE` declares (the fields `wetimpact stats` grouped by),
+        in their order.
 
     Raises
     ------
     CompareError
-        If ``layer_thickness_mm`` is not among them (every comparison needs it).
+        If one of them is not a column of drops.csv, or ``layer_thickness_mm`` is not among
+        them (every comparison needs it).
     """
-    columns = [c for c in batch_condition_columns(drops) if c in stats.columns]
+    columns = tables.group_columns(stats.columns, tables.STATS, tables.COMPARE)
+    missing = [c for c in columns if c not in drops.columns]
+    if missing:
+        raise CompareError(f"stats.csv is grouped by {', '.join(missing)}, which drops.csv lacks: run "
+                           "`wetimpact stats` again on this drops.csv")
     if "layer_thickness_mm" not in columns:
         raise CompareError(
             "drops.csv and stats.csv need a layer_thickness_mm condition column (give it in "
@@ -252,6 +261,10 @@ def measured_conditions(drops: pd.DataFrame, stats: pd.DataFrame) -> tuple[pd.Da
     columns : list of str
         The condition columns (:func:`condition_columns`).
     """
+    clash = [c for c in tables.group_columns(stats.columns, tables.STATS) if tables.COMPARE.column(c) is not None]
+    if clash:
+        raise CompareError(f"stats.csv is grouped by {', '.join(clash)}, a column of compare.csv too: run "
+                           "`wetimpact stats` with other --by columns before compare")
     columns = condition_columns(drops, stats)
     _check_groups_are_conditions(drops, columns)
     measured = measured_per_condition(drops, columns)
@@ -337,7 +350,7 @@ def compare_conditions(drops: pd.DataFrame, stats: pd.DataFrame, settings: Compa
     out = pd.concat([table, simulated], axis=1)
     out["e_n_residual"] = out["e_n_mean"] - out["e_n_sim"]
     out["inside_ci"] = (out["e_n_sim"] >= out["e_n_ci_low"]) & (out["e_n_sim"] <= out["e_n_ci_high"])
-    return out[[*columns, *COMPARE_COLUMNS]]
+    return out[tables.COMPARE.layout(columns)]
 
 
 #: The simulated columns of a condition that could not be simulated.

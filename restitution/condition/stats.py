@@ -1,9 +1,10 @@
 """Per-condition statistics of the drops table (``wetimpact stats``).
 
-Drops are grouped by their condition fields (every drops.csv column that is not a result
-column: layer_thickness_mm, viscosity_mPas, ...). Only rows with ``status == "ok"`` enter
-the statistics; stuck drops count with ``e_n = 0`` (the paper's convention: a stuck granule
-has zero restitution). The 95 % confidence interval of the mean is a percentile bootstrap,
+Drops are grouped by their condition fields (:func:`restitution.tables.drop_conditions`: the
+condition columns run.json records, layer_thickness_mm, viscosity_mPas and a lab's own fields,
+or without a run.json those :data:`restitution.tables.DROPS` declares). Only rows with
+``status == "ok"`` enter the statistics; stuck drops count with ``e_n = 0`` (the paper's
+convention: a stuck granule has zero restitution). The 95 % confidence interval of the mean is a percentile bootstrap,
 because measured e_n is bounded and skewed near sticking, from 10 drops on; for fewer, where
 a bootstrap is little more than the drops' range, Student's t; the sticking fraction gets a
 Wilson score interval, which stays inside [0, 1] for 0 or n stuck drops.
@@ -19,8 +20,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from restitution import tables
 from restitution.errors import StatsError
-from restitution.outputs import checked_numbers, parse_flag
+from restitution.outputs import checked_numbers, parse_flag, recorded_conditions
 
 #: normal quantile of a two-sided 95 % interval
 Z_95 = 1.959963984540054
@@ -129,7 +131,16 @@ def _label(keys: dict[str, object]) -> str:
     return ", ".join(parts) if parts else "all drops"
 
 
-def _summary(group: pd.DataFrame) -> dict[str, object]:
+def _outliers(group: pd.DataFrame) -> np.ndarray:
+    """Per row of a condition's drops: a good drop whose e_n is outside the Tukey fences."""
+    e_n = group["e_n"].to_numpy(dtype=float)
+    used = (group["status"] == "ok").to_numpy() & np.isfinite(e_n)
+    flags = np.zeros(len(group), dtype=bool)
+    flags[used] = outlier_mask(e_n[used])
+    return flags
+
+
+def _summary(group: pd.DataFrame, outliers: np.ndarray) -> dict[str, object]:
     ok = group[group["status"] == "ok"]
     e_n = ok["e_n"].to_numpy(dtype=float)
     e_n = e_n[np.isfinite(e_n)]
@@ -137,7 +148,6 @@ def _summary(group: pd.DataFrame) -> dict[str, object]:
     n_ok, n_stuck = len(ok), int(stuck.sum())
     ci = mean_ci(e_n)
     stuck_ci = wilson_interval(n_stuck, n_ok)
-    outliers = ok["video"].to_numpy()[np.isfinite(ok["e_n"].to_numpy(dtype=float))][outlier_mask(e_n)]
     quart = np.percentile(e_n, [25, 50, 75]) if e_n.size else [np.nan] * 3
     v = ok["v_impact_m_s"].to_numpy(dtype=float)
     bouncing = ok[~ok["stuck"].astype(bool)]
@@ -160,9 +170,7 @@ def _summary(group: pd.DataFrame) -> dict[str, object]:
         "v_impact_mean_m_s": float(np.nanmean(v)) if np.isfinite(v).any() else np.nan,
         "v_impact_std_m_s": float(np.nanstd(v, ddof=1)) if np.isfinite(v).sum() > 1 else np.nan,
         "rupture_height_mean_mm": float(np.nanmean(bouncing["rupture_height_mm"])) if len(bouncing) and bouncing["rupture_height_mm"].notna().any() else np.nan,
-        "n_outliers": int(len(outliers)),
-        "outliers": ";".join(map(str, outliers)),
-        "videos": ";".join(map(str, group["video"])),
+        "n_outliers": int(outliers.sum()),
     }
 
 
@@ -189,7 +197,7 @@ def condition_groups(table: pd.DataFrame, keys: Sequence[str]) -> Iterator[tuple
 
 
 def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.DataFrame:
-    """Statistics of e_n and sticking per condition.
+    """Statistics of e_n and sticking per condition: the stats table of :func:`summarise`.
 
     Parameters
     ----------
@@ -202,21 +210,58 @@ def per_condition(drops: pd.DataFrame, condition_columns: Sequence[str]) -> pd.D
     Returns
     -------
     pandas.DataFrame
-        One row per condition: the condition fields, ``condition_label`` (the ``condition``
-        field, or the fields that differ between conditions), ``n``, ``n_ok``,
-        ``n_failed``, ``n_stuck``, ``e_n_mean``, ``e_n_std``, ``e_n_median``, ``e_n_q25``,
-        ``e_n_q75``, ``e_n_ci_low``, ``e_n_ci_high`` (95 % CI of the mean, :func:`mean_ci`),
-        ``e_n_err_median`` (median per-drop uncertainty), ``stuck_fraction``,
-        ``stuck_ci_low``, ``stuck_ci_high`` (Wilson 95 %), ``v_impact_mean_m_s``,
-        ``v_impact_std_m_s``, ``rupture_height_mean_mm``, ``n_outliers``, ``outliers``
-        (videos outside the Tukey fences, ``;``-separated), ``videos``.
+        One row per condition, columns as :data:`restitution.tables.STATS` (units there): the
+        condition fields, ``condition_label`` (the ``condition`` field, or the fields that
+        differ between conditions), ``n``, ``n_ok``, ``n_failed``, ``n_stuck``, ``e_n_mean``,
+        ``e_n_std``, ``e_n_median``, ``e_n_q25``, ``e_n_q75``, ``e_n_ci_low``, ``e_n_ci_high``
+        (95 % CI of the mean, :func:`mean_ci`), ``e_n_err_median`` (median per-drop
+        uncertainty), ``stuck_fraction``, ``stuck_ci_low``, ``stuck_ci_high`` (Wilson 95 %),
+        ``v_impact_mean_m_s``, ``v_impact_std_m_s``, ``rupture_height_mean_mm``,
+        ``n_outliers`` (drops outside the Tukey fences).
+    """
+    return summarise(drops, condition_columns)[0]
+
+
+def summarise(drops: pd.DataFrame, condition_columns: Sequence[str]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The per-condition statistics and which drop belongs to which condition.
+
+    Parameters
+    ----------
+    drops : pandas.DataFrame
+        The drops table (see :func:`per_condition`).
+    condition_columns : sequence of str
+        Columns to group by (missing ones are ignored; none: one group of all drops).
+
+    Returns
+    -------
+    stats : pandas.DataFrame
+        stats.csv, one row per condition (:func:`per_condition`).
+    members : pandas.DataFrame
+        stats_drops.csv, one row per drop in the order of ``drops`` (same index), columns as
+        :data:`restitution.tables.STATS_DROPS`: the condition fields, ``condition_label``,
+        ``video``, ``outlier`` (bool: a good drop outside its condition's Tukey fences).
+
+    Raises
+    ------
+    ValueError
+        A column to group by is also a column of stats.csv or stats_drops.csv (``n``, ...).
     """
     keys = [c for c in condition_columns if c in drops.columns]
-    rows = [{**cond, "condition_label": "", **_summary(group)}
-            for cond, group in condition_groups(drops, keys)]
-    table = pd.DataFrame(rows)
+    clash = [c for c in keys if tables.STATS.column(c) is not None or tables.STATS_DROPS.column(c) is not None]
+    if clash:
+        raise ValueError(f"cannot group by {', '.join(clash)}: stats.csv / stats_drops.csv have a column of "
+                         "that name")
+    rows, members = [], []
+    for cond, group in condition_groups(drops, keys):
+        outliers = _outliers(group)
+        rows.append({**cond, **_summary(group, outliers)})
+        members.append(pd.DataFrame({**cond, "video": group["video"], "outlier": outliers}, index=group.index))
+    table = pd.DataFrame(rows, columns=tables.STATS.layout(keys))
     table["condition_label"] = _labels(table, keys)
-    return table
+    for member, label in zip(members, table["condition_label"]):
+        member["condition_label"] = label
+    layout = tables.STATS_DROPS.layout(keys)
+    return table, (pd.concat(members).sort_index()[layout] if members else pd.DataFrame(columns=layout))
 
 
 def _labels(table: pd.DataFrame, keys: Sequence[str]) -> list[str]:
@@ -249,13 +294,16 @@ class StatsRun:
     group_by : list of str
         Condition columns used.
     files : list of Path
-        Written files: stats.csv, then the figures.
+        Written files: stats.csv, stats_drops.csv, then the figures.
+    members : pandas.DataFrame
+        The stats_drops table: each drop's condition and outlier flag (see :func:`summarise`).
     """
 
     stats: pd.DataFrame
     drops: pd.DataFrame
     group_by: list[str]
     files: list[Path]
+    members: pd.DataFrame
 
 
 def read_drops(run_dir: Path) -> pd.DataFrame:
@@ -295,14 +343,16 @@ def no_good_drops(drops: pd.DataFrame) -> str:
 
 
 def write_stats(run_dir: Path, *, group_by: Sequence[str] | None = None, figures: bool = True) -> StatsRun:
-    """Compute the per-condition statistics of DIR/drops.csv; write DIR/stats.csv and figures.
+    """Compute the per-condition statistics of DIR/drops.csv; write DIR/stats.csv,
+    DIR/stats_drops.csv and figures.
 
     Parameters
     ----------
     run_dir : Path
         Results folder of `wetimpact process`.
     group_by : sequence of str, optional
-        Columns to group by; default: every condition field of the drops table.
+        Columns to group by; default: every condition field of the drops table
+        (:func:`restitution.tables.drop_conditions` of run.json's ``condition_columns``).
     figures : bool
         Also write DIR/figures/stats/*.png (:func:`restitution.condition.stats_plots.save_stats_figures`).
 
@@ -313,9 +363,9 @@ def write_stats(run_dir: Path, *, group_by: Sequence[str] | None = None, figures
     Raises
     ------
     StatsError
-        Bad drops table or an unknown ``group_by`` column.
+        Bad drops table or run.json, or a ``group_by`` column that drops.csv lacks or that
+        names a column of stats.csv.
     """
-    from restitution.batch.runner import condition_columns
     from restitution.outputs import write_table
 
     run_dir = Path(run_dir)
@@ -323,11 +373,15 @@ def write_stats(run_dir: Path, *, group_by: Sequence[str] | None = None, figures
     unknown = [c for c in group_by or () if c not in drops.columns]
     if unknown:
         raise StatsError(f"cannot group by {', '.join(unknown)}: no such column in {run_dir / 'drops.csv'}")
-    keys = list(dict.fromkeys(group_by)) if group_by else condition_columns(drops)  # once each
-    table = per_condition(drops, keys)
-    files = [write_table(run_dir / "stats.csv", table)]
+    keys = (list(dict.fromkeys(group_by)) if group_by  # once each
+            else tables.drop_conditions(drops.columns, recorded_conditions(run_dir, StatsError)))
+    try:
+        table, members = summarise(drops, keys)
+    except ValueError as exc:
+        raise StatsError(f"{run_dir / 'drops.csv'}: {exc}") from exc
+    files = [write_table(run_dir / tables.STATS.file, table), write_table(run_dir / tables.STATS_DROPS.file, members)]
     if figures:
         from restitution.condition.stats_plots import save_stats_figures
 
         files += save_stats_figures(table, drops, keys, run_dir / "figures" / "stats")
-    return StatsRun(stats=table, drops=drops, group_by=keys, files=files)
+    return StatsRun(stats=table, drops=drops, group_by=keys, files=files, members=members)

@@ -89,11 +89,12 @@ def test_track_writes_a_table_per_recording_and_a_summary_row_for_a_bad_one(tmp_
     wet = summary.loc["wet"]
     assert wet["status"] == "ok" and wet["mode"] == "granule" and not wet["dry"] and not wet["static"]
     assert wet["wall_row_px"] == pytest.approx(479.5, abs=0.2) and wet["surface_row_px"] == pytest.approx(471.4, abs=0.3)
+    assert wet["col_ref_px"] == 127.5  # where the rows are given: the whole lines are in the summary
     assert wet["rupture_frame"] == 21 and 20 / 4000 < wet["rupture_t_s"] < 21 / 4000
     assert wet["radius_free_px"] == pytest.approx(35.0, abs=0.5) and wet["n_decoded"] == wet["n_frames"] == 48
     table = pd.read_csv(out / "tracks" / "wet.csv")
     assert (table["video"] == "wet").all() and {"t_s", "row_px", "neck_px", "quality"} <= set(table.columns)
-    assert "x_mm" not in table.columns  # pixels and seconds only
+    assert "x_m" not in table.columns  # pixels and seconds only
     assert not (out / "tracks" / "broken.csv").exists()
 
 

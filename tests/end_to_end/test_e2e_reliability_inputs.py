@@ -137,7 +137,7 @@ def test_a_second_run_into_the_same_folder_is_refused_while_the_first_runs(
     assert second.exit_code == 1
     assert f"another wetimpact run (pid {first.pid}) is writing into {out}" in second.output
     drops = pd.read_csv(out / "drops.csv")
-    assert all((out / f).is_file() for files in drops["figure_files"] for f in files.split(";"))
+    assert all((out / f).is_file() for column in ("figure_vx_file", "figure_overlay_file") for f in drops[column])
 
 
 def _hostile_folder(project_root: Path, folder: Path) -> None:

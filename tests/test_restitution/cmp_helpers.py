@@ -139,7 +139,7 @@ def make_simulated_results(run_dir: Path, params: ImpactParams, layers_mm: tuple
     Every drop of a condition is the simulation of ``params`` at that layer (same speed), its
     e_n offset by +-``E_N_SCATTER`` in turn (an even number of drops keeps the mean exact and
     gives the confidence interval a width), so the measured mean e_n is the simulated one; drops.csv, tracks/<video>.csv (t_s,
-    x_mm, v_m_s at 4000 fps, 2 ms of free fall before surface contact) and stats.csv (by
+    x_m, v_m_s at 4000 fps, 2 ms of free fall before surface contact) and stats.csv (by
     ``restitution.condition.stats.write_stats``, as `wetimpact stats` writes it) are written.
     """
     from restitution.condition.stats import write_stats
@@ -157,7 +157,7 @@ def make_simulated_results(run_dir: Path, params: ImpactParams, layers_mm: tuple
         v_t = np.where(t < 0, v + g * t, v_t)
         for i in range(drops_per_condition):
             video = f"h{round(layer_mm * 1000):04d}_{i:02d}"
-            pd.DataFrame({"frame": np.arange(t.size), "t_s": t + 2e-3, "x_mm": x * 1e3,
+            pd.DataFrame({"frame": np.arange(t.size), "t_s": t + 2e-3, "x_m": x,
                           "v_m_s": v_t}).to_csv(run_dir / "tracks" / f"{video}.csv", index=False)
             rows.append({
                 "video": video, "status": "ok", "error": "",

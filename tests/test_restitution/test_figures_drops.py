@@ -11,7 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from restitution.batch.runner import ProcessSettings, RESULT_COLUMNS, process_recordings
+from restitution import tables
+from restitution.batch.runner import ProcessSettings, process_recordings
 from restitution.drop.chart import LineChart, nice_ticks
 from restitution.drop.figures import drop_figure_paths, save_overlay
 from restitution.drop.fit import fit_impact
@@ -26,14 +27,14 @@ SAMPLES = Path(__file__).resolve().parents[2] / "sample_videos"
 RECORDINGS = [SAMPLES / "dry_v2.36" / "drop_000.avi", SAMPLES / "h200um_eta4.5mPas_v2.36" / "drop_001.avi",
               SAMPLES / "h200um_eta50mPas_v2.36" / "drop_000.avi"]
 #: columns that legitimately differ between two runs
-VARYING = {"elapsed_s", "figure_files"}
+VARYING = {"elapsed_s", "figure_vx_file", "figure_overlay_file"}
 
 
 def test_figures_do_not_touch_the_numbers(tmp_path: Path) -> None:
     with_figures = process_recordings(RECORDINGS, tmp_path / "figures", ProcessSettings(figures=True)).drops
     without = process_recordings(RECORDINGS, tmp_path / "bare", ProcessSettings(figures=False)).drops
     assert (with_figures["status"] == "ok").all(), with_figures[["video", "error"]]
-    columns = [c for c in RESULT_COLUMNS - VARYING if c in without.columns]
+    columns = [c for c in tables.DROPS.names() if c not in VARYING and c in without.columns]
     for column in columns:
         a, b = with_figures[column], without[column]
         if pd.api.types.is_numeric_dtype(a) and not pd.api.types.is_bool_dtype(a):
@@ -41,7 +42,7 @@ def test_figures_do_not_touch_the_numbers(tmp_path: Path) -> None:
         else:
             assert a.astype(str).tolist() == b.astype(str).tolist(), column
     for _, row in with_figures.iterrows():
-        files = [tmp_path / "figures" / f for f in row["figure_files"].split(";")]
+        files = [tmp_path / "figures" / row[f"figure_{kind}_file"] for kind in ("vx", "overlay")]
         assert files == list(drop_figure_paths(tmp_path / "figures", row["video"]).values())
         vx, strip = (cv2.imread(str(f)) for f in files)
         assert vx.shape == (420, 640, 3) and strip is not None and strip.shape[1] % 256 == 0

@@ -64,8 +64,9 @@ def test_process_writes_rows_errors_and_skips_unchanged(recordings: Path, tmp_pa
         assert row["e_n"] == pytest.approx(truth.e_n, abs=0.005)  # the fit tests' tolerance
         assert row["fps_source"] == "sidecar" and row["layer_thickness_mm"] == 0.2
         assert (out / row["track_file"]).is_file()
-        assert [Path(f).name for f in row["figure_files"].split(";")] == [f"{name}_vx.png", f"{name}_overlay.jpg"]
-        assert all((out / f).is_file() for f in row["figure_files"].split(";"))
+        figures = [row["figure_vx_file"], row["figure_overlay_file"]]
+        assert [Path(f).name for f in figures] == [f"{name}_vx.png", f"{name}_overlay.jpg"]
+        assert all((out / f).is_file() for f in figures)
     assert pd.read_parquet(out / "drops.parquet").shape == pd.read_csv(out / "drops.csv").shape
     assert json.loads((out / "run.json").read_text())["condition_columns"] == ["layer_thickness_mm", "viscosity_mPas"]
 

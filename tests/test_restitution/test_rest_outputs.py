@@ -7,12 +7,14 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from restitution.errors import ProcessError
 from restitution.batch.executor import open_executor, run_tasks, workers_decode_ahead
 from restitution.outputs import (
+    CONDITIONS_KEY,
     atomic_write,
     input_key,
     load_cached_row,
@@ -50,12 +52,18 @@ def test_input_key_changes_with_file_sidecar_and_settings(tmp_path: Path) -> Non
 
 
 def test_cache_reuses_only_ok_rows_with_the_same_key(tmp_path: Path) -> None:
-    store_cached_row(tmp_path, "d1", "k1", {"video": "d1", "status": "ok", "e_n": 0.5, "x": float("nan")})
+    conditions = {"layer_thickness_mm": 0.2, "viscosity_mPas": float("nan")}
+    store_cached_row(tmp_path, "d1", "k1", {"video": "d1", "status": "ok", "e_n": 0.5, "x": float("nan"),
+                                            CONDITIONS_KEY: conditions})
     row = load_cached_row(tmp_path, "d1", "k1")
     assert row is not None and row["e_n"] == 0.5 and row["x"] != row["x"]  # NaN survives
+    assert row[CONDITIONS_KEY]["layer_thickness_mm"] == 0.2 and np.isnan(row[CONDITIONS_KEY]["viscosity_mPas"])
     assert load_cached_row(tmp_path, "d1", "k2") is None
-    store_cached_row(tmp_path, "d2", "k1", {"video": "d2", "status": "error"})
+    store_cached_row(tmp_path, "d2", "k1", {"video": "d2", "status": "error", CONDITIONS_KEY: {}})
     assert load_cached_row(tmp_path, "d2", "k1") is None
+    # a row cached by a version that mixed its condition fields into it is redone
+    store_cached_row(tmp_path, "d3", "k1", {"video": "d3", "status": "ok", "layer_thickness_mm": 0.2})
+    assert load_cached_row(tmp_path, "d3", "k1") is None
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
@@ -147,9 +155,12 @@ def test_an_interrupt_drops_the_queued_tasks(tmp_path: Path) -> None:
 
 
 def test_every_numeric_condition_field_is_checked_in_drops_tables() -> None:
-    # outputs.py keeps its own list so that stats and compare need not import the readers
-    # (and OpenCV); it must not fall behind the metadata's numeric keys.
+    # restitution.tables keeps its own list of the known condition fields so that stats and
+    # compare need not import the readers (and OpenCV); it must not fall behind the metadata's keys.
+    from restitution import tables
     from restitution.outputs import NUMERIC_DROP_COLUMNS
-    from tracking.io.metadata import NON_CONDITION_KEYS, NUMERIC_KEYS
+    from tracking.io.metadata import NON_CONDITION_KEYS, NUMERIC_KEYS, TEXT_KEYS
 
-    assert set(NUMERIC_KEYS) - NON_CONDITION_KEYS <= set(NUMERIC_DROP_COLUMNS)
+    numeric = set(NUMERIC_KEYS) - NON_CONDITION_KEYS
+    assert numeric <= set(NUMERIC_DROP_COLUMNS)
+    assert numeric | TEXT_KEYS == set(tables.DROPS.names(tables.CONDITION))

@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from restitution.condition.stats import SMALL_SAMPLE, bootstrap_mean_ci, mean_ci, outlier_mask, per_condition, wilson_interval
+from restitution.condition.stats import (SMALL_SAMPLE, bootstrap_mean_ci, mean_ci, outlier_mask, per_condition,
+                                         summarise, wilson_interval)
 
 
 def test_wilson_interval_matches_the_closed_form() -> None:
@@ -60,7 +61,8 @@ def test_per_condition_groups_counts_and_sticking() -> None:
         "rupture_height_mm": [1.5, 1.6, 1.4, np.nan, 2.0, 2.1, np.nan],
         "layer_thickness_mm": [0.1, 0.1, 0.1, 0.1, 0.5, 0.5, 0.5],
     })
-    stats = per_condition(drops, ["layer_thickness_mm"]).set_index("layer_thickness_mm")
+    table, members = summarise(drops, ["layer_thickness_mm"])
+    stats = table.set_index("layer_thickness_mm")
     thin, thick = stats.loc[0.1], stats.loc[0.5]
     assert (thin["n"], thin["n_ok"], thin["n_stuck"]) == (4, 4, 1)
     assert (thick["n"], thick["n_ok"], thick["n_failed"]) == (3, 2, 1)
@@ -69,7 +71,13 @@ def test_per_condition_groups_counts_and_sticking() -> None:
     assert thin["stuck_ci_low"] < 0.25 < thin["stuck_ci_high"]
     assert thin["rupture_height_mean_mm"] == pytest.approx(1.5)  # stuck drops have no rupture
     assert thin["e_n_ci_low"] <= thin["e_n_mean"] <= thin["e_n_ci_high"]
-    assert thick["videos"] == "d4;d5;d6"
+    # which drop is in which condition: one row a drop, in the order of drops.csv
+    assert members["video"].tolist() == drops["video"].tolist()
+    assert members.loc[members["layer_thickness_mm"] == 0.5, "video"].tolist() == ["d4", "d5", "d6"]
+    assert members["condition_label"].tolist() == ["layer_thickness_mm=0.1"] * 4 + ["layer_thickness_mm=0.5"] * 3
+    # the stuck drop's e_n = 0 is outside the fences of 0.58-0.62
+    assert members["outlier"].tolist() == [False, False, False, True, False, False, False]
+    assert thin["n_outliers"] == 1 and thick["n_outliers"] == 0
 
 
 def test_drops_without_any_condition_get_a_readable_label() -> None:
@@ -82,7 +90,8 @@ def test_drops_without_any_condition_get_a_readable_label() -> None:
         {"video": "broken", "status": "error", "e_n": np.nan, "e_n_err": np.nan, "stuck": False,
          "v_impact_m_s": np.nan, "rupture_height_mm": np.nan, "condition": np.nan, "layer_thickness_mm": np.nan},
     ])
-    table = per_condition(drops, ["condition", "layer_thickness_mm"]).set_index("videos")
-    assert table.loc["good", "condition_label"] == "h200"
-    assert table.loc["broken", "condition_label"] == UNKNOWN_CONDITION  # was "nan"
-    assert table.loc["broken", "n_failed"] == 1
+    stats, members = summarise(drops, ["condition", "layer_thickness_mm"])
+    assert members.set_index("video").loc["good", "condition_label"] == "h200"
+    assert members.set_index("video").loc["broken", "condition_label"] == UNKNOWN_CONDITION  # was "nan"
+    table = stats.set_index("condition_label")
+    assert table.loc[UNKNOWN_CONDITION, "n_failed"] == 1 and table.loc["h200", "n_ok"] == 1
