@@ -2,14 +2,36 @@
 
 Everything else is configured in pyproject.toml. The extension is optional: without a C
 compiler the install still succeeds and tracking/granule.py runs its NumPy twins (slower, the
-same results to rounding).
+same results to rounding; it says so once on import, and ``tracking.NATIVE`` is False).
+
+The C file uses only CPython's limited API of 3.11 (the buffer protocol, no NumPy headers), so
+on CPython the extension is built for the stable ABI and the wheel is tagged ``cp311-abi3``:
+one wheel per platform serves Python 3.11 and every later version. A free-threaded CPython
+has no stable ABI yet: there it is an ordinary version-specific build.
 """
 
 import sys
+import sysconfig
 
 from setuptools import Extension, setup
 
 # Keep a * b + c as two roundings (no fused multiply-add), as NumPy computes it.
 FLAGS = [] if sys.platform == "win32" else ["-ffp-contract=off"]
 
-setup(ext_modules=[Extension("tracking._edgefit", ["tracking/_edgefit.c"], optional=True, extra_compile_args=FLAGS)])
+#: Py_LIMITED_API value of the oldest Python served (requires-python >= 3.11)
+LIMITED_API = 0x030B0000
+ABI3 = sys.implementation.name == "cpython" and not sysconfig.get_config_var("Py_GIL_DISABLED")
+
+setup(
+    ext_modules=[
+        Extension(
+            "tracking._edgefit",
+            ["tracking/_edgefit.c"],
+            optional=True,
+            extra_compile_args=FLAGS,
+            py_limited_api=ABI3,
+            define_macros=[("Py_LIMITED_API", hex(LIMITED_API))] if ABI3 else [],
+        )
+    ],
+    options={"bdist_wheel": {"py_limited_api": "cp311"}} if ABI3 else {},
+)

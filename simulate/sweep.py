@@ -8,23 +8,24 @@
   viscosities / velocities at once.
 
 Work is spread over ``processes`` worker processes (default 2, the machine's cores) in
-chunks; below ``MIN_PARALLEL`` impacts it stays in this process, where the pool start-up
-would cost more than it saves.
+chunks, on a :class:`simulate._pool.ProcessPool` (the platform's start method); below
+``MIN_PARALLEL`` impacts it stays in this process, where the pool start-up would cost more
+than it saves.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-import multiprocessing
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from simulate._pool import ProcessPool
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 from simulate.results import SimulationResult
@@ -53,12 +54,6 @@ def _run_one(params: ImpactParams) -> dict[str, Any]:
 
 def _run_chunk(chunk: list[ImpactParams]) -> list[dict[str, Any]]:
     return [_run_one(p) for p in chunk]
-
-
-def _pool(processes: int) -> ProcessPoolExecutor:
-    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else None
-    context = multiprocessing.get_context(method)
-    return ProcessPoolExecutor(max_workers=processes, mp_context=context)
 
 
 def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
@@ -94,7 +89,7 @@ def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
     bounds = np.linspace(0, len(items), n_chunks + 1).astype(int)
     chunks = [items[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
     results: list[list[Any]] = [[] for _ in chunks]
-    with _pool(processes) as pool, tqdm(total=len(items), desc=desc, disable=disable,
+    with ProcessPool(processes) as pool, tqdm(total=len(items), desc=desc, disable=disable,
                                         unit="item") as bar:
         futures = {pool.submit(func, chunk): i for i, chunk in enumerate(chunks)}
         for future in as_completed(futures):

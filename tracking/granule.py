@@ -12,7 +12,9 @@ row 0.0, col 0.0.
 
 from __future__ import annotations
 
+import logging
 import math
+import os
 from dataclasses import dataclass
 
 import cv2
@@ -22,6 +24,12 @@ try:  # the compiled inner loops (setup.py); without a C compiler at install the
     from tracking import _edgefit as _native
 except ImportError:  # pragma: no cover - depends on the install
     _native = None
+# Said once per run: the flag in the environment keeps worker processes started afresh quiet.
+if _native is None and not os.environ.get("WETIMPACT_NUMPY_LOOPS_TOLD"):
+    os.environ["WETIMPACT_NUMPY_LOOPS_TOLD"] = "1"
+    logging.getLogger(__name__).warning(
+        "tracking._edgefit was not built (no C compiler at install): the granule fit runs its "
+        "NumPy code, ~3x slower per frame, same results; reinstall with a C compiler for speed")
 
 # Error of the fit that does not average out over the edge points of one frame (interpolation
 # of the half-level crossing, the non-circular half-level contour of a motion-blurred disc, and

@@ -27,7 +27,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, wait
 from contextlib import contextmanager
 from typing import Any
 
@@ -35,6 +35,8 @@ from tqdm import tqdm
 
 from restitution.errors import ProcessError
 from restitution.outputs import package_version
+from simulate import _pool
+from simulate._pool import ProcessPool
 
 #: seconds to reach a dask scheduler and hear it answer (its own connect timeout waits for
 #: ever on a listener that accepts and stays silent)
@@ -146,8 +148,9 @@ class InlineExecutor(Executor):
         """Nothing runs behind the caller's back: an interrupt has stopped it already."""
 
 
-class WorkerPool(ProcessPoolExecutor):
-    """Local worker processes (``--jobs N``; see the module docstring).
+class WorkerPool(ProcessPool):
+    """Local worker processes (``--jobs N``; see the module docstring), on the project's one
+    process pool (:class:`simulate._pool.ProcessPool`: the platform's start method).
 
     Parameters
     ----------
@@ -159,9 +162,10 @@ class WorkerPool(ProcessPoolExecutor):
         cores = os.cpu_count() or jobs
         workers = min(jobs, cores)
         self.window = 2 * workers
-        self._restore_threads = limit_threads()  # the workers are forked with these limits
-        super().__init__(max_workers=workers, initializer=_start_pool_worker,
-                         initargs=(os.getpid(), workers_decode_ahead(workers, cores)))
+        self._restore_threads = limit_threads()  # forked workers inherit these limits
+        own_limits = _pool.start_method() != "fork"
+        super().__init__(workers, initializer=_start_pool_worker,
+                         initargs=(os.getpid(), workers_decode_ahead(workers, cores), own_limits))
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         super().shutdown(wait=wait, cancel_futures=cancel_futures)
@@ -201,11 +205,14 @@ def workers_decode_ahead(workers: int, cores: int) -> bool:
     return 2 * workers <= cores
 
 
-def _start_pool_worker(parent: int, decode_ahead: bool) -> None:
+def _start_pool_worker(parent: int, decode_ahead: bool, own_limits: bool = False) -> None:
     """Set up one pool worker: Ctrl-C is its parent's to handle, it dies with its parent, and
-    it decodes ahead as decided for the pool (its thread limits come from the parent)."""
+    it decodes ahead as decided for the pool. A forked worker has its thread limits from the
+    parent; one started afresh (spawn, forkserver: ``own_limits``) sets them itself."""
     from tracking.io import set_decode_ahead
 
+    if own_limits:
+        limit_threads()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for sig in STOP_SIGNALS[1:]:  # the parent's handlers of a stop are not the worker's
         signal.signal(sig, signal.SIG_DFL)

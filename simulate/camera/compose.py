@@ -293,7 +293,7 @@ def _frame_count(timeline: DropTimeline, composer: _Composer, t0: float,
     rows = composer.row_of(x)
     after = t > timeline.motion.t_end_s
     gone = after & (rows + composer.g.radius_px < -0.5)
-    fallen_back = after & (x >= 0) & (v > 0) & ~timeline.motion.stuck
+    fallen_back = after & (x >= 0) & (v > 0) & (not timeline.motion.stuck)
     stop = np.flatnonzero(gone | fallen_back)
     return int(stop[0]) if stop.size else camera.max_frames
 

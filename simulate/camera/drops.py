@@ -22,13 +22,14 @@ import dataclasses
 import json
 import math
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from simulate._pool import ProcessPool
 from simulate.camera.compose import TRUTH_COLUMNS, DropSpec, RenderedDrop, render_motion
 from simulate.camera.settings import CameraSettings, DropScatter
 from simulate.camera.writers import SUFFIXES, write_avi, write_avi_ffmpeg, write_mraw, write_tiff
@@ -328,7 +329,7 @@ def render_batch(params: ImpactParams, n_drops: int, out_dir: str | Path,
             if progress is not None:
                 progress(1)
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        with ProcessPool(jobs) as pool:
             futures = [pool.submit(_render_and_write, task) for task in tasks]
             for future in as_completed(futures):
                 future.result()  # re-raise a worker's error at once

@@ -44,12 +44,6 @@ os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 import cv2  # noqa: E402  (after the log level: OpenCV reads it when FFmpeg starts)
 import numpy as np
 
-# OpenCV's own warnings (RGB conversion off, "unsupported picture format: yuvj420p" on every
-# MJPEG file) only say that grey data is read as grey: errors only, for the whole process (the
-# level is global, and the decode-ahead thread's reads warn too), unless the user sets it.
-if "OPENCV_LOG_LEVEL" not in os.environ:
-    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
-
 from tracking.errors import RecordingError
 from tracking.io.base import FrameSource, bit_depth_of
 
@@ -89,6 +83,55 @@ _BMFF_BOXES = {b"ftyp", b"moov", b"mdat", b"wide", b"free", b"skip", b"pnot"}
 INDEXED_CONTAINERS = frozenset({".avi", ".mp4", ".mov"})
 
 
+class _QuietOpenCV:
+    """OpenCV's log at errors only while a capture of ours opens or decodes.
+
+    OpenCV warns on every MJPEG capture opened with RGB conversion off ("BGR conversion turned
+    OFF", then "Unknown/unsupported picture format: yuvj420p, will be treated as 8UC1" on a
+    frame: on every frame before OpenCV 4.12): both only say that grey data is read as grey, as
+    asked. The level is one for the whole process, so it is lowered while at least one of our
+    opens or decodes runs (any thread: the decode-ahead thread's reads warn too) and put back
+    when the last ends; OpenCV's other warnings outside our reads keep the level they had. A
+    level the user set with ``OPENCV_LOG_LEVEL`` is left alone. Works with both places of the
+    setter (``cv2.utils.logging.setLogLevel`` from 4.12 on, ``cv2.setLogLevel`` before).
+    """
+
+    def __init__(self) -> None:
+        logging = getattr(getattr(cv2, "utils", None), "logging", None)
+        self._set = getattr(logging, "setLogLevel", None) or getattr(cv2, "setLogLevel", None)
+        self._active = self._set is not None and "OPENCV_LOG_LEVEL" not in os.environ
+        self._lock = threading.Lock()
+        self._depth = 0
+        self._previous = 0
+
+    def __enter__(self) -> None:
+        if self._active:
+            with self._lock:
+                if self._depth == 0:
+                    self._previous = self._set(_LOG_LEVEL_ERROR)
+                self._depth += 1
+
+    def __exit__(self, *exc: object) -> None:
+        if self._active:
+            with self._lock:
+                self._depth -= 1
+                if self._depth == 0:
+                    self._set(self._previous)
+
+    def after_fork(self) -> None:
+        """In a forked child: the reads of the parent's other threads are not running here."""
+        self._lock = threading.Lock()
+        if self._active and self._depth:
+            self._depth = 0
+            self._set(self._previous)
+
+
+#: OpenCV's ``LOG_LEVEL_ERROR`` (the same number in every 4.x and 5.x release)
+_LOG_LEVEL_ERROR = 2
+_quiet = _QuietOpenCV()
+os.register_at_fork(after_in_child=_quiet.after_fork)
+
+
 class VideoSource(FrameSource):
     """Frames of a video file decoded by OpenCV (see the module docstring).
 
@@ -103,6 +146,10 @@ class VideoSource(FrameSource):
         if path.stat().st_size == 0:
             raise RecordingError(path, "file is empty")
         _check_signature(path)
+        with _quiet:
+            self._open(path)
+
+    def _open(self, path: Path) -> None:
         cap = _capture(path)
         if not cap.isOpened():
             raise RecordingError(
@@ -176,7 +223,8 @@ class VideoSource(FrameSource):
         if index in self._cache:
             return self._cache[index]
         self._stop_ahead()
-        return self._decode(cap, index)
+        with _quiet:
+            return self._decode(cap, index)
 
     def _decode(self, cap: cv2.VideoCapture, index: int) -> np.ndarray:
         """Decode frame ``index`` here (the decode-ahead thread idle), seeking if it is not
@@ -221,7 +269,8 @@ class VideoSource(FrameSource):
             self._end_ahead.detach()
         self._ahead, self._end_ahead = None, None
         if self._cap is not None:
-            self._cap = _capture(self.path) if reopen else None
+            with _quiet:
+                self._cap = _capture(self.path) if reopen else None
             self._next = 0
 
     def _queued(self) -> int:
@@ -361,7 +410,9 @@ class _DecodeAhead:
                 self._results.put((None, None))
                 continue
             try:
-                self._results.put(self._cap.read(buffer))
+                with _quiet:
+                    result = self._cap.read(buffer)
+                self._results.put(result)
             except Exception:  # noqa: BLE001 - the consumer sees a failed read and seeks; the thread lives on
                 self._results.put((False, None))
 
