@@ -15,8 +15,7 @@ import json
 import math
 import os
 import re
-import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,7 @@ from typing import Any
 import pandas as pd
 
 from restitution import tables
+from simulate.atomic_file import atomic_write
 
 #: sub-folder of DIR holding one JSON result per recording (row + input key)
 CACHE_DIR = "cache"
@@ -42,42 +42,6 @@ def package_version() -> str:
     return distribution_version("wetimpact")
 
 
-def _current_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
-    """Write ``path`` atomically: ``write(tmp)`` fills a temporary file, then it replaces ``path``.
-
-    Parameters
-    ----------
-    path : Path
-        Destination; its folder is created when missing.
-    write : callable
-        Called with the temporary path (same folder, same suffix) to write the content.
-
-    Returns
-    -------
-    Path
-        ``path``.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        write(tmp)
-        # mkstemp creates 0600; give the file the mode an ordinary open() would have
-        os.chmod(tmp, 0o666 & ~_current_umask())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
-
-
 def write_text(path: Path, text: str) -> Path:
     """Atomically write ``text`` (UTF-8) to ``path``."""
     return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
@@ -85,7 +49,7 @@ def write_text(path: Path, text: str) -> Path:
 
 def write_json(path: Path, data: Mapping[str, Any]) -> Path:
     """Atomically write ``data`` as indented JSON (NaN written as null)."""
-    return write_text(path, json.dumps(_jsonable(data), indent=2, sort_keys=True) + "\n")
+    return write_text(path, json.dumps(jsonable(data), indent=2, sort_keys=True) + "\n")
 
 
 def write_table(path: Path, table: pd.DataFrame) -> Path:
@@ -214,14 +178,16 @@ def parse_flag(value: Any) -> bool:
     return bool(value)
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
+    """``value`` as plain JSON types: mappings and sequences recursively, NumPy scalars as
+    Python numbers, NaN and infinities as None (JSON has neither), anything else as its text."""
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if hasattr(value, "item"):  # numpy scalars
         value = value.item()
-    if isinstance(value, float) and value != value:
+    if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, (str, int, float, bool)) or value is None:
         return value
@@ -292,7 +258,7 @@ def input_key(recording: Path, settings: Mapping[str, Any]) -> str:
         "recording": _file_stamp(recording),
         "sidecar": _file_stamp(sidecar),
         "experiment": _file_stamp(recording.parent / "experiment.json"),
-        "settings": _jsonable(settings),
+        "settings": jsonable(settings),
         "version": package_version(),
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()

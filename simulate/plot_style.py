@@ -25,6 +25,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Hashable, Iterable, Mapping
+from pathlib import Path
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from simulate.atomic_file import atomic_write
 
 #: quantity columns -> (symbol, lab unit, factor from the column's unit to the lab unit)
 QUANTITIES: dict[str, tuple[str, str, float]] = {
@@ -161,3 +167,32 @@ def _sort_key(key: Hashable) -> tuple:
 def _number(value: float) -> str:
     """A lab-unit value as typed: up to 4 significant digits, no trailing zeros."""
     return f"{value:.4g}"
+
+
+def save_figure(fig: Figure, path: str | Path, *, dpi: float, tight: bool = False, fast: bool = False) -> Path:
+    """Write a figure as a PNG, atomically (the one figure writer of the project).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Made with the object API (no pyplot state): it gets its own Agg canvas here.
+    path : str or Path
+        Destination; its folder is created when missing.
+    dpi : float
+        Resolution, dots per inch.
+    tight : bool
+        Crop to the drawn artists (``bbox_inches="tight"``) instead of the figure's size.
+    fast : bool
+        Least PNG compression (for the many small figures of a batch).
+
+    Returns
+    -------
+    Path
+    """
+    FigureCanvasAgg(fig)
+    options: dict = {"dpi": dpi, "format": "png"}
+    if tight:
+        options["bbox_inches"] = "tight"
+    if fast:
+        options["pil_kwargs"] = {"compress_level": 1}
+    return atomic_write(Path(path), lambda tmp: fig.savefig(tmp, **options))

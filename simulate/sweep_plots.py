@@ -100,5 +100,4 @@ def plot_sticking_thickness(table: pd.DataFrame, path: Path) -> Path:
 def _save(fig: Figure, path: Path) -> Path:
     """Lay out and write ``fig`` as a PNG (object API: no pyplot state, no backend switch)."""
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    return path
+    return style.save_figure(fig, path, dpi=120)

@@ -54,16 +54,6 @@ class _Given:
         return resolve_params(changes, params_file or self.params_file), as_json or self.as_json
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    return value
-
-
 def _fmt(value: float, scale: float, unit: str, digits: int = 4) -> str:
     return "—" if not math.isfinite(value) else f"{value * scale:.{digits}g} {unit}"
 
@@ -119,6 +109,7 @@ def simulate(ctx: click.Context, as_json: bool, params_file: Path | None,
     ctx.obj = _Given(changes, params_file, as_json)
     if ctx.invoked_subcommand is not None:
         return
+    from restitution.outputs import jsonable
     from simulate.integrate import simulate_impact
     from simulate.param_file import params_document
 
@@ -127,7 +118,7 @@ def simulate(ctx: click.Context, as_json: bool, params_file: Path | None,
         payload = {**params_document(result.params), "result": result.summary(),
                    "energy": result.energy.to_dict(orient="records"),
                    "energy_balance": result.energy_balance.to_dict(orient="records")}
-        click.echo(json.dumps(_jsonable(payload), indent=2, default=str))
+        click.echo(json.dumps(jsonable(payload), indent=2, default=str))
     else:
         _print_human(result)
     if not result.success:
@@ -204,6 +195,7 @@ def sticking_command(ctx: click.Context, vary: tuple[str, ...], out_dir: Path | 
       wetimpact simulate sticking --vary viscosity-mpas=1,4.5,10,30 --out hst/
       wetimpact simulate sticking --velocity-m-s 1 --vary viscosity-mpas=30 --tol-um 1 --json
     """
+    from restitution.outputs import jsonable
     from simulate.sweep import sticking_curve
     from simulate.sweep_plots import plot_sticking_thickness
 
@@ -226,7 +218,7 @@ def sticking_command(ctx: click.Context, vary: tuple[str, ...], out_dir: Path | 
         if "viscosity_pa_s" in grid:
             plot_sticking_thickness(table, out_dir / "fig9_sticking_thickness.png")
     if as_json:
-        click.echo(json.dumps(_jsonable(table.to_dict(orient="records"))))
+        click.echo(json.dumps(jsonable(table.to_dict(orient="records"))))
         return
     for row in table.to_dict(orient="records"):
         h_st = row.pop("sticking_thickness_m")

@@ -18,14 +18,12 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from restitution.condition.compare import CURVE_GROUP_COLUMNS
 from restitution.condition.stats_plots import (
     LIQUID_COLUMNS, constants, draw_means, liquid_colours, liquid_of, marker_legend, title_with_constants)
-from restitution.outputs import atomic_write
 from simulate import plot_style as style
 
 if TYPE_CHECKING:
@@ -42,9 +40,7 @@ OVERLAY_MIN_MARGIN_S = 1e-3
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    FigureCanvasAgg(fig)
-    return atomic_write(Path(path), lambda tmp: fig.savefig(tmp, dpi=DPI, bbox_inches="tight",
-                                                             format="png"))
+    return style.save_figure(fig, path, dpi=DPI, tight=True)
 
 
 def plot_e_n_vs_layer(table: pd.DataFrame, sweeps: pd.DataFrame, path: Path) -> Path:

@@ -477,18 +477,18 @@ def plot_models(measured: pd.DataFrame, fitted: dict, base: ImpactParams, path: 
     impact speed (its rupture height: the model's own).
     """
     import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    from simulate import plot_style as style
     from simulate.models import Conditions
 
     group_cols = [c for c in condition_columns if c != "layer_thickness_mm"]
     groups = list(measured.groupby(group_cols, dropna=False, sort=True)) if group_cols \
         else [((), measured)]
-    fig, ax = plt.subplots(figsize=(7.0, 4.6))
+    fig = Figure(figsize=(7.0, 4.6))  # the object API: no pyplot state, the caller's backend untouched
+    ax = fig.subplots()
     styles = {"paper": "-", "stokes": "--", "master": ":", "dem": "-."}
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     h_max = max(float(measured["layer_thickness_mm"].max()), 0.1) * 1.2
     grid = np.linspace(0.0, h_max, n_points)
     for gi, (key, g) in enumerate(groups):
@@ -516,8 +516,4 @@ def plot_models(measured: pd.DataFrame, fitted: dict, base: ImpactParams, path: 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("models fitted to the measured conditions (line style: model)", fontsize=9)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return style.save_figure(fig, path, dpi=120, tight=True)

@@ -23,12 +23,11 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import NullFormatter
 
-from restitution.outputs import atomic_write, parse_flag
+from restitution.outputs import parse_flag
 from simulate import plot_style as style
 
 #: condition columns that tell one liquid from another (its colour in every figure)
@@ -49,9 +48,7 @@ _FILM_STYLES = ("-", "--", ":", "-.")
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    FigureCanvasAgg(fig)
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png",
-                                                      pil_kwargs={"compress_level": 1}))
+    return style.save_figure(fig, path, dpi=100, fast=True)
 
 
 def liquid_of(row: pd.Series | dict) -> tuple:
