@@ -41,6 +41,7 @@ from restitution.outputs import (
     write_table,
 )
 from restitution.batch.run_dir import STAGING_DIR, check_layout, commit, finish_commit, locked, new_run_id, staging_dir
+import tracking
 from tracking.errors import RecordingError
 
 if TYPE_CHECKING:
@@ -368,14 +369,6 @@ def drops_table(rows: Sequence[Mapping[str, Any]]) -> tuple[pd.DataFrame, list[s
     return pd.DataFrame(flat, columns=tables.DROPS.layout(conditions)), conditions
 
 
-def _native_loops() -> bool:
-    """Whether this process's tracker runs its compiled loops (tracking/_edgefit.c), for run.json;
-    False: their NumPy twins (``tracking.granule._native`` is None when the extension was not built)."""
-    from tracking import granule
-
-    return granule._native is not None
-
-
 def _versions() -> dict[str, str]:
     """Versions of Python and the libraries that shape the numbers (for run.json)."""
     import platform
@@ -586,7 +579,7 @@ def process_recordings(
             "recordings_left": [str(recordings[i]) for i in range(len(recordings)) if i not in run.rows],
             "skipped_inputs": [list(entry) for entry in result.skipped],
             "condition_columns": conditions,
-            "native": _native_loops(),
+            "native": tracking.NATIVE,  # the compiled tracker loops ran (else their NumPy twins)
         })
     if isinstance(stop, SchedulerLost):
         raise BatchIncomplete(str(stop), result) from stop

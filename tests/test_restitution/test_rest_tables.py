@@ -18,12 +18,12 @@ import pytest
 import tifffile
 from rest_synthetic import make_drop
 
+import tracking
 from restitution import tables
 from restitution.batch.runner import ProcessSettings, process_recordings
 from restitution.condition.compare import CompareError, condition_columns
 from restitution.condition.stats import write_stats
 from restitution.drop.fit import ImpactFit
-from tracking import granule
 
 #: synthetic drops by recording stem: two films, and a lab's own condition field (operator)
 DROPS = {"thin_a": dict(e_n=0.5, seed=1), "thin_b": dict(e_n=0.45, seed=2),
@@ -138,7 +138,7 @@ def test_the_tables_are_laid_out_as_declared(recordings: Path, tmp_path: Path) -
     out = tmp_path / "out"
     conditions = ["layer_thickness_mm", "operator", "viscosity_mPas"]
     assert list(result.drops.columns) == tables.DROPS.layout(conditions)
-    assert json.loads((out / "run.json").read_text())["native"] is (granule._native is not None)
+    assert json.loads((out / "run.json").read_text())["native"] is tracking.NATIVE
     for video, track_file in zip(result.drops["video"], result.drops["track_file"]):
         track = tables.TRACK.read_csv(out / track_file)
         assert list(track.columns) == list(tables.TRACK.names())
