@@ -1,4 +1,31 @@
-"""The paper's force balance (Antonyuk et al. 2009, Eq 1-11) and a synthetic high-speed camera.
+"""The paper's force balance (Antonyuk et al. 2009, Eq 1-11); the synthetic high-speed camera
+that renders it as recordings lives apart in :mod:`simulate.camera`.
 
-SI units throughout; only :mod:`simulate.camera` knows about pixels.
+SI units throughout; only :mod:`simulate.camera` knows about pixels. The names a notebook
+needs are importable from here, each loading its module on first use (scikit-image's lazy
+loader)::
+
+    import simulate as sim
+    p = sim.ImpactParams.paper_default().replace(layer_thickness_m=200e-6)
+    r = sim.simulate_impact(p)                    # r.e_n, r.stuck, r.trajectory, r.energy
+    h_st = sim.sticking_thickness(p)              # m
+    table = sim.sweep(p, {"layer_thickness_m": [0, 100e-6, 200e-6]})
+
+See docs/api.md and docs/simulator.md.
 """
+
+import lazy_loader
+
+__getattr__, __dir__, __all__ = lazy_loader.attach(
+    __name__,
+    submodules=["camera", "models"],
+    submod_attrs={
+        "params": ["FORCE_NAMES", "Contact", "Granule", "ImpactParams", "Layer", "Liquid", "Numerics", "Rupture"],
+        "integrate": ["simulate_impact"],
+        "results": ["SimulationResult"],
+        "sweep": ["sticking_curve", "sticking_thickness", "sweep"],
+        "param_file": ["load_params_file", "params_document"],
+        "models": ["MODELS", "RestitutionModel", "get_model"],
+        "errors": ["ParamFileError", "SimulationError"],
+    },
+)
