@@ -12,8 +12,10 @@ has no stable ABI yet: there it is an ordinary version-specific build.
 
 import sys
 import sysconfig
+from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 
 # Keep a * b + c as two roundings (no fused multiply-add), as NumPy computes it.
 FLAGS = [] if sys.platform == "win32" else ["-ffp-contract=off"]
@@ -22,7 +24,26 @@ FLAGS = [] if sys.platform == "win32" else ["-ffp-contract=off"]
 LIMITED_API = 0x030B0000
 ABI3 = sys.implementation.name == "cpython" and not sysconfig.get_config_var("Py_GIL_DISABLED")
 
+
+
+class BuildExt(build_ext):
+    """build_ext that, building in place (an editable install), removes builds of the same
+    extension for another ABI left beside it: a version-specific ``_edgefit.cpython-311-*.so``
+    from before the abi3 build would be imported in its place, stale."""
+
+    def run(self) -> None:
+        super().run()
+        if not self.inplace:
+            return
+        for ext in self.extensions:
+            built = Path(self.get_ext_fullpath(ext.name)).resolve()
+            for other in built.parent.glob(built.name.split(".")[0] + ".*"):
+                if other.suffix in (".so", ".pyd") and other.resolve() != built:
+                    other.unlink()
+
+
 setup(
+    cmdclass={"build_ext": BuildExt},
     ext_modules=[
         Extension(
             "tracking._edgefit",

@@ -83,8 +83,8 @@ def make_drop(
     free_idx = np.flatnonzero(x < -0.5e-3)
     for i in rng.choice(free_idx, size=min(outliers, free_idx.size), replace=False):
         row[i] += rng.choice([-1, 1]) * rng.uniform(2.0, 4.0)
-    bridge = (~dry) & (tau > 0) & (x < 0) & (tau <= t_r)
-    in_film = (~dry) & (x >= 0)
+    bridge = (not dry) & (tau > 0) & (x < 0) & (tau <= t_r)
+    in_film = (not dry) & (x >= 0)
     quality = np.where(row_true - radius_px < 0, "lost", "ok")
     track = pd.DataFrame({
         "frame": np.arange(n_frames), "t_s": t, "row_px": row, "col_px": 128.0,
