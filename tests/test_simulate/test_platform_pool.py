@@ -5,6 +5,7 @@ under ``spawn`` as they run forked, which is what macOS and Windows run."""
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 import subprocess
 import sys
@@ -59,9 +60,8 @@ def test_asking_does_not_fix_the_programs_choice() -> None:
 
 def test_the_three_pools_are_the_one_definition() -> None:
     assert issubclass(WorkerPool, ProcessPool)
-    import simulate.camera.drops as drops
-    import simulate.sweep as sweep
-
+    # the modules themselves (simulate.sweep is also the name of the sweep function)
+    sweep, drops = (importlib.import_module(name) for name in ("simulate.sweep", "simulate.camera.drops"))
     assert sweep.ProcessPool is ProcessPool and drops.ProcessPool is ProcessPool
     with pytest.raises(ValueError, match="at least 1"):
         ProcessPool(0)
