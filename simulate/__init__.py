@@ -9,7 +9,10 @@ loader)::
     p = sim.ImpactParams.paper_default().replace(layer_thickness_m=200e-6)
     r = sim.simulate_impact(p)                    # r.e_n, r.stuck, r.trajectory, r.energy
     h_st = sim.sticking_thickness(p)              # m
-    table = sim.sweep(p, {"layer_thickness_m": [0, 100e-6, 200e-6]})
+    table = sim.sweep.sweep(p, {"layer_thickness_m": [0, 100e-6, 200e-6]})
+
+(``simulate.sweep`` is the module: a function of the same name at the top would be replaced by
+the module as soon as anything imports it.)
 
 See docs/api.md and docs/simulator.md.
 """
@@ -18,12 +21,12 @@ import lazy_loader
 
 __getattr__, __dir__, __all__ = lazy_loader.attach(
     __name__,
-    submodules=["camera", "models"],
+    submodules=["camera", "models", "sweep"],
     submod_attrs={
         "params": ["FORCE_NAMES", "Contact", "Granule", "ImpactParams", "Layer", "Liquid", "Numerics", "Rupture"],
         "integrate": ["simulate_impact"],
         "results": ["SimulationResult"],
-        "sweep": ["sticking_curve", "sticking_thickness", "sweep"],
+        "sweep": ["sticking_curve", "sticking_thickness"],
         "param_file": ["load_params_file", "params_document"],
         "models": ["MODELS", "RestitutionModel", "get_model"],
         "errors": ["ParamFileError", "SimulationError"],

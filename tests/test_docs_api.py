@@ -7,8 +7,11 @@ page says each step gives, so a renamed export or a changed return type fails th
 
 from __future__ import annotations
 
+import importlib
 import math
+import pkgutil
 import re
+import types
 from pathlib import Path
 
 import pytest
@@ -42,3 +45,14 @@ def test_every_cell_runs_and_gives_what_the_page_says(monkeypatch: pytest.Monkey
     assert len(namespace["drops"]) == 3 and set(namespace["drops"]["status"]) == {"ok"}
     assert 0.0 < namespace["r"].e_n < 1.0 and math.isfinite(namespace["h_st"])
     assert list(namespace["table"]["layer_thickness_m"]) == [0.0, 100e-6, 200e-6, 400e-6]
+
+
+@pytest.mark.parametrize("package", ["tracking", "simulate", "restitution"])
+def test_no_top_level_function_shares_a_submodule_name(package: str) -> None:
+    # `import simulate.sweep` binds the module to simulate.sweep: a lazily exported function of
+    # that name would be the function or the module depending on what was imported before.
+    module = importlib.import_module(package)
+    submodules = {info.name for info in pkgutil.iter_modules(module.__path__)}
+    clashes = [name for name in module.__all__
+               if name in submodules and not isinstance(getattr(module, name), types.ModuleType)]
+    assert not clashes
