@@ -116,18 +116,28 @@ def test_burned_in_text_and_scale_bar_are_static_and_in_their_corners() -> None:
 
 
 # ---------------------------------------------------------------------------- fixtures
-def test_ruler_ticks_are_every_millimetre_up_from_the_wall() -> None:
-    camera = QUIET.replace(ruler_col_px=100.0, ruler_width_px=16.0, blur_sigma_px=0.5,
-                           gradient=0.0, vignetting=0.0)
-    frame = _empty_frame(camera)
-    assert frame[100, 100] == pytest.approx(camera.ruler_transmission * frame[100, 20], rel=0.02)
-    line = frame[: int(camera.wall_row_px) - 12, 94]  # above the film; in the shortest ticks
+RULER = QUIET.replace(ruler_col_px=100.0, ruler_width_px=16.0, blur_sigma_px=0.5,
+                      gradient=0.0, vignetting=0.0)
+
+
+def ruler_ticks(camera: CameraSettings = RULER) -> tuple[list[float], list[float]]:
+    """The ruler's ticks found (darkness centroids down column 94, above the film) and where
+    they belong (wall row - k x pitch), px (also measured by benchmarks/accuracy.py)."""
+    line = _empty_frame(camera)[: int(camera.wall_row_px) - 12, 94]  # in the shortest ticks
     dark = np.clip(np.median(line) - line, 0.0, None)
     dark[dark < 0.1 * dark.max()] = 0.0
     runs = np.split(np.arange(line.size), np.flatnonzero(np.diff(dark > 0)) + 1)
     ticks = [float(np.sum(run * dark[run]) / dark[run].sum()) for run in runs if dark[run].any()]
     pitch = camera.ruler_tick_mm / camera.mm_per_px
     expected = [camera.wall_row_px - k * pitch for k in range(int(camera.wall_row_px // pitch), 0, -1)]
+    return ticks, expected
+
+
+def test_ruler_ticks_are_every_millimetre_up_from_the_wall() -> None:
+    camera = RULER
+    frame = _empty_frame(camera)
+    assert frame[100, 100] == pytest.approx(camera.ruler_transmission * frame[100, 20], rel=0.02)
+    ticks, expected = ruler_ticks(camera)
     # 0.05 px: the darkness centroid of a 1 px line blurred symmetrically
     np.testing.assert_allclose(ticks, expected, atol=0.05)
 

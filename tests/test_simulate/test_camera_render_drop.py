@@ -88,9 +88,10 @@ def test_twelve_bit_frames_use_the_twelve_bit_range() -> None:
     assert 2000 < drop.frames.max() <= 4095 and drop.frames.min() < 1000
 
 
-def test_a_simple_edge_fit_finds_the_true_centre_within_a_tenth_of_a_pixel(wet) -> None:
-    """The rendered edges are exact enough for 0.1 px tracking, noise and blur included."""
-    _, drop = wet
+def simple_centroid_errors(drop) -> np.ndarray:
+    """(row, col) errors of a simple grey-deficit centroid (a tracker's ROI, a median
+    background, the filled outline opaque) against the truth over the approach frames, px
+    (also measured by benchmarks/accuracy.py)."""
     frames, truth = drop.frames, drop.truth
     approach = truth.index[(truth.phase == "approach") & (truth.row_px > 40)]
     errors = []
@@ -111,7 +112,13 @@ def test_a_simple_edge_fit_finds_the_true_centre_within_a_tenth_of_a_pixel(wet) 
         rows, cols = np.indices(weights.shape)
         errors.append((r0 + np.sum(rows * weights) / weights.sum() - truth.row_px[i],
                        c0 + np.sum(cols * weights) / weights.sum() - truth.col_px[i]))
-    errors = np.abs(np.array(errors))
+    return np.array(errors)
+
+
+def test_a_simple_edge_fit_finds_the_true_centre_within_a_tenth_of_a_pixel(wet) -> None:
+    """The rendered edges are exact enough for 0.1 px tracking, noise and blur included."""
+    _, drop = wet
+    errors = np.abs(simple_centroid_errors(drop))
     assert len(errors) >= 10
     # 0.1 px: the accuracy the tracker is asked for; the camera must not be the limit
     print("max |error| row, col (px):", errors.max(axis=0))

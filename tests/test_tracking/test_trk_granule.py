@@ -121,6 +121,21 @@ def test_rays_cut_by_the_border_are_dropped():
     assert (fit.row_px, fit.radius_px) == pytest.approx((20.0, 30.0), abs=0.03)
 
 
+def random_disc_fits(n: int = 200, seed: int = 7) -> tuple[np.ndarray, np.ndarray]:
+    """Fitted and true (row, col) centres of ``n`` discs at uniformly random sub-pixel
+    positions, 1 % noise (also measured by benchmarks/accuracy.py)."""
+    rng = np.random.default_rng(seed)
+    grid = RayGrid.make(64, 6.0)
+    found, true = [], []
+    for _ in range(n):
+        centre = (60.0 + rng.uniform(0, 1), 55.0 + rng.uniform(0, 1))
+        img = _disc_image(centre, 30.0, ss=4) + rng.normal(0, 0.01, (120, 110)).astype(np.float32)
+        fit = fit_granule(img, (0.0, 0.0), (60.5, 55.5), 30.0, grid)
+        found.append((fit.row_px, fit.col_px))
+        true.append(centre)
+    return np.array(found), np.array(true)
+
+
 def test_fractional_parts_flat_for_uniform_positions():
     # 200 discs at uniformly random sub-pixel positions, 1 % noise: a pixel-locking fitter
     # would pile the fractional parts of its centres up; the chi-square test of
@@ -129,22 +144,14 @@ def test_fractional_parts_flat_for_uniform_positions():
 
     from tracking.diagnostics import subpixel_bias
 
-    rng = np.random.default_rng(7)
-    grid = RayGrid.make(64, 6.0)
-    found, true = [], []
-    for _ in range(200):
-        centre = (60.0 + rng.uniform(0, 1), 55.0 + rng.uniform(0, 1))
-        img = _disc_image(centre, 30.0, ss=4) + rng.normal(0, 0.01, (120, 110)).astype(np.float32)
-        fit = fit_granule(img, (0.0, 0.0), (60.5, 55.5), 30.0, grid)
-        found.append((fit.row_px, fit.col_px))
-        true.append(centre)
+    found, true = random_disc_fits()
     track = pd.DataFrame(found, columns=["row_px", "col_px"])
     for column in ("row_px", "col_px"):
         assert subpixel_bias(track, column).flat
     # A pixel-locked tracker (positions rounded to the pixel centre) is caught.
     locked = track.assign(row_px=np.round(track["row_px"] * 2) / 2)
     assert not subpixel_bias(locked, "row_px").flat
-    err = np.array(found) - np.array(true)
+    err = found - true
     assert np.sqrt(np.mean(err**2)) <= 0.02  # 1 % noise on 64 rays: ~0.005 px expected
 
 
