@@ -25,10 +25,15 @@ Two ways a number is traced here:
     settings, sizes of sources): ``COMPUTED`` holds the doc's phrase with ``{}`` for its
     numbers and the code that gives them, formatted as the doc prints them.
 
-Numbers measured by an accuracy test or by hand on real recordings (the tracker's centre RMS
-against the camera's truth, e_n of Harris Movie 6, ...) are named with their test or source in
-the docs; they are not recomputed here (the tests take minutes). ``test_every_named_benchmark_and_test_exists``
-checks that the benchmarks and tests the docs name exist.
+The accuracy tables (tracker, camera, whole chain against the synthetic camera's truth) are
+quoted from ``benchmarks/accuracy.py``'s files (``benchmarks/results/accuracy_<part>.md``: the
+accuracy tests' measurements on the tests' own drops) and the sample_videos results from
+``benchmarks/sample_videos.py``'s, under (a). Left named with their test or source only: a few
+values a named test measures (listed in ``NOT_RESULTS``), and numbers checked by hand on real
+recordings without a licence (../shared/realdata sets whose SOURCE.txt gives none), which are
+said to be so beside the command that gives them and are never committed results.
+``test_every_named_benchmark_and_test_exists`` checks that the benchmarks and tests the docs
+name exist.
 """
 
 from __future__ import annotations
@@ -245,15 +250,34 @@ NOT_RESULTS: dict[str, list[str]] = {
         "median 0.005, p95 0.015",                              # issue 5's targets
         "target 1.3",
         "Dormand-Prince 5(4)", "x^0.25",
+        "CPython's limited API of 3.11",                        # a Python version
     ],
-    "docs/camera.md": ["200 µm film"],
+    "docs/camera.md": [
+        "200 µm film",
+        # the accuracy table's tolerances (asserted by tests/test_simulate/test_camera_*.py)
+        "| 0.005 px |", "| 0.008 px |", "| 0.05 px |", "| 1e-6 relative |", "| 0.02 px |",
+        "| 2e-4, 0.05 px, 0.03 px |", "| 0.1 px |", "| 10 % |", "| 15 % |",
+        "| 0.9 +- 0.005 / < 0.93 / < 0.95 |", "| > 0.95 / < 0.6 |", "| 1 px |", "| 3.5 |",
+        "(σ = 0.9 px blur, linear interpolation)",              # the camera's default blur
+    ],
     "docs/compare.md": [
         "issue 5's 0.015", "At 4000 fps a drop has only about 45 frames",
+        "(asserted <= 0.005 / 0.015 by",                        # the end-to-end test's bounds
+        # what sample_videos holds (inputs of benchmarks/sample_videos.py)
+        "(15 synthetic drops: dry, 200 and 500 µm at 4.5 mPa s, 200 µm at 20 and 50 mPa s;",
+        "speeds spanning 10 % or more",                         # the report's rule for Fig 10
         # a test's own bounds and timing (tests/test_restitution/test_cmp_report.py)
         "report.html is ~60 kB and each gallery page ~50 kB",
         "checks < 200 kB and < 1 MB on 10,000 fake drops, in ~3 s",
     ],
     "docs/recordings.md": ["every 4th", "jumps of up to 32 frames"],
+    "docs/restitution.md": [
+        # the fit's settings (FitSettings) in the gravity check, issue 5's targets, the test's sizes
+        "NaN below 4 frames", "more than 4 sigma and 25 % of g", "fps^2",
+        "(median <= 0.005, 95th percentile <= 0.015, v within 0.5 %,",
+        "2 drops per condition by default, 20 per condition and the 50-drop paper case",
+        "after the 0.75 ms skip",
+    ],
     "docs/simulator.md": [
         "(4.5 mPa s, 2.36 m/s)",                                # inputs of the default sweep
         "on 9 equal steps",
@@ -273,6 +297,11 @@ NOT_RESULTS: dict[str, list[str]] = {
         "8/12/16-bit, odd frame sizes, a 3 px wall",
         "the frame rules at 1000, 12000 and 50000 fps",
         "target | measured", "| <= 1.5 |", "| < 1 |", "| > 4000 |",
+        # the accuracy table: the camera's inputs, the issue's targets, the ball's SOURCE.txt
+        "1 % flicker", "(6 films x 6 seeds of the paper's model", "one simulated 200 um drop",
+        "| <= 0.1 px |", "| <= 0.3 px |", "+-0.5 frame", "| within 1 px |", "| 0.3 % |",
+        "displacement scatter <= 0.02 px", "neck width while > 3 px",
+        "(SOURCE.txt: 126-127 by bounding box)",
         "60-96 points", "a 91 px diameter",
         # tests/test_tracking/test_trk_native.py's tolerances
         "edge points and fits to 1e-9 px", "whole tracks of four drop kinds to 1e-8 px",
