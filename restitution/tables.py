@@ -3,8 +3,10 @@
 One :class:`Table` per file a run writes: ``drops.csv`` (:data:`DROPS`), ``tracks/<video>.csv``
 (:data:`TRACK`; ``wetimpact track`` writes :data:`PIXEL_TRACK` or :data:`NECK_TRACK`),
 ``track_summary.csv`` (:data:`TRACK_SUMMARY`), ``stats.csv`` (:data:`STATS`),
-``stats_drops.csv`` (:data:`STATS_DROPS`), ``compare.csv`` (:data:`COMPARE`) and
-``compare_curves.csv`` (:data:`COMPARE_CURVES`). Writers lay their tables out from these
+``stats_drops.csv`` (:data:`STATS_DROPS`), ``compare.csv`` (:data:`COMPARE`),
+``compare_curves.csv`` (:data:`COMPARE_CURVES`), and with ``compare --models``
+``compare_models.csv`` (:data:`COMPARE_MODELS`) and ``compare_models_predictions.csv``
+(:data:`COMPARE_MODEL_PREDICTIONS`). Writers lay their tables out from these
 definitions and readers take the roles from them; nothing guesses a column's role from its
 absence from a list.
 
@@ -360,6 +362,36 @@ COMPARE_CURVES = Table("compare_curves.csv", (
     Column("sticking_thickness_mm", "mm", "float", _RES, "thinnest film the granule sticks in (NaN if none found)"),
     Column("e_kin_j", "J", "float", _RES, "kinetic energy at the film surface"),
     Column("energy_<force>_j", "J", "float", _RES, "energy the force took from the granule over the impact"),
+), undeclared_role=CONDITION)
+
+#: ``compare --models``: one row a model of simulate.models, fitted to the measured conditions
+#: (restitution.condition.model_fit.rank_models)
+COMPARE_MODELS = Table("compare_models.csv", (
+    Column("rank", "1", "int", _RES, "place by the leave-one-condition-out weighted rms (ties: AIC), from 1"),
+    Column("model", "", "str", _ID, "name of the model in simulate.models"),
+    Column("title", "", "str", _ID, "what the model is"),
+    Column("n_conditions", "1", "int", _RES, "measured conditions fitted"),
+    Column("n_fitted", "1", "int", _RES, "open parameters fitted"),
+    Column("fitted", "", "str", _RES, "the fitted values in lab units (name = value unit; ...)"),
+    Column("chi2", "1", "float", _RES, "sum of the squared weighted e_n residuals (e_n model - mean) / sigma"),
+    Column("weighted_rms", "1", "float", _RES, "sqrt(chi2 / n_conditions)"),
+    Column("rms_e_n", "1", "float", _RES, "rms of the e_n residuals"),
+    Column("aic", "1", "float", _RES, "Akaike's criterion chi2 + 2 n_fitted"),
+    Column("loco_rms_e_n", "1", "float", _RES, "rms e_n error of each condition predicted by the model fitted to "
+                                                "the others"),
+    Column("loco_weighted_rms", "1", "float", _RES, "the same, weighted by sigma"),
+    Column("success", "", "bool", _DIA, "the optimizer converged"),
+    Column("message", "", "str", _DIA, "the optimizer's message"),
+))
+
+#: ``compare --models``: one row a model and measured condition (the conditions first)
+COMPARE_MODEL_PREDICTIONS = Table("compare_models_predictions.csv", (
+    Column("model", "", "str", _ID, "name of the model (as in compare_models.csv)"),
+    Column("v_impact_m_s", "m/s", "float", _RES, "measured mean impact speed (the model's input)"),
+    Column("e_n_mean", "1", "float", _RES, "measured mean e_n"),
+    Column("sigma", "1", "float", _RES, "standard error of e_n_mean (from its 95 % CI, floored)"),
+    Column("e_n_fit", "1", "float", _RES, "the model's e_n, fitted to every condition"),
+    Column("e_n_loco", "1", "float", _RES, "the model's e_n, fitted to the other conditions"),
 ), undeclared_role=CONDITION)
 
 

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
+from restitution import tables
 from restitution.condition.compare import Simulator, params_for_condition
 from restitution.errors import CompareError
 from restitution.outputs import write_json
@@ -324,10 +325,8 @@ def write_fitted_params(path: str | Path, fit: ModelFit) -> Path:
 # its open parameters fitted to the measured conditions, ranked by weighted residual, AIC
 # and leave-one-condition-out prediction error.
 
-#: columns of compare_models.csv
-MODEL_RANK_COLUMNS = ("rank", "model", "title", "n_conditions", "n_fitted", "fitted",
-                      "chi2", "weighted_rms", "rms_e_n", "aic", "loco_rms_e_n",
-                      "loco_weighted_rms", "success", "message")
+#: columns of compare_models.csv (:data:`restitution.tables.COMPARE_MODELS`)
+MODEL_RANK_COLUMNS = tables.COMPARE_MODELS.names()
 
 
 def measured_sigma(measured: pd.DataFrame) -> np.ndarray:
@@ -414,8 +413,9 @@ def rank_models(measured: pd.DataFrame, models: Sequence, base: ImpactParams, *,
     ranking : pandas.DataFrame
         One row per model, :data:`MODEL_RANK_COLUMNS`.
     predictions : pandas.DataFrame
-        One row per model and condition: the condition columns, ``e_n_mean``, ``sigma``,
-        ``e_n_fit`` (all conditions fitted) and ``e_n_loco`` (left out of the fit).
+        One row per model and condition: the condition columns, then
+        :data:`restitution.tables.COMPARE_MODEL_PREDICTIONS` (``model``, ``v_impact_m_s``, ``e_n_mean``,
+        ``sigma``, ``e_n_fit`` with all conditions fitted, ``e_n_loco`` left out of the fit).
     fitted : dict
         model name -> the fitted model.
     """
@@ -466,7 +466,8 @@ def rank_models(measured: pd.DataFrame, models: Sequence, base: ImpactParams, *,
     order = np.lexsort((ranking["aic"].to_numpy(), key.to_numpy()))
     ranking = ranking.iloc[order].reset_index(drop=True)
     ranking.insert(0, "rank", np.arange(1, len(ranking) + 1))
-    return ranking[list(MODEL_RANK_COLUMNS)], pd.DataFrame(preds), fitted_models
+    predictions = pd.DataFrame(preds, columns=tables.COMPARE_MODEL_PREDICTIONS.layout(condition_columns))
+    return ranking[list(MODEL_RANK_COLUMNS)], predictions, fitted_models
 
 
 def plot_models(measured: pd.DataFrame, fitted: dict, base: ImpactParams, path: str | Path, *,

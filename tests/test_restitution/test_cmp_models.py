@@ -14,6 +14,7 @@ import pytest
 from click.testing import CliRunner
 
 from cmp_helpers import make_simulated_results
+from restitution import tables
 from restitution.cli import main
 from restitution.condition.model_fit import MODEL_RANK_COLUMNS, model_conditions, rank_models
 from simulate.models import get_model
@@ -50,7 +51,9 @@ def test_the_generating_model_is_found_back_and_ranked_first():
     assert master["weighted_rms"] == pytest.approx(np.sqrt(master["chi2"] / 8))
     assert master["rms_e_n"] == pytest.approx(master["weighted_rms"] * sigma, rel=1e-9)
     assert len(predictions) == 16
-    assert set(predictions.columns) >= {"model", *COLUMNS, "e_n_mean", "e_n_fit", "e_n_loco"}
+    # laid out as restitution.tables declares them: the conditions first
+    assert list(MODEL_RANK_COLUMNS) == list(tables.COMPARE_MODELS.names())
+    assert list(predictions.columns) == [*COLUMNS, *tables.COMPARE_MODEL_PREDICTIONS.names()]
 
 
 def test_noisy_measurements_give_leave_one_out_errors_near_the_noise():
@@ -74,7 +77,12 @@ def test_cli_models_on_the_papers_own_output(tmp_path: Path) -> None:
                                         "--curve-points", "3", "--drop-figures", "0",
                                         "--models", "paper,stokes,master,dem"])
     assert outcome.exit_code == 0, outcome.output
-    ranking = pd.read_csv(run_dir / "compare_models.csv")
+    ranking = tables.COMPARE_MODELS.read_csv(run_dir / "compare_models.csv")
+    assert list(ranking.columns) == list(tables.COMPARE_MODELS.names())
+    assert {c: str(ranking[c].dtype) for c in ("rank", "success")} == {"rank": "Int64", "success": "boolean"}
+    predictions = tables.COMPARE_MODEL_PREDICTIONS.read_csv(run_dir / "compare_models_predictions.csv")
+    assert tables.group_columns(predictions.columns, tables.COMPARE_MODEL_PREDICTIONS) == [
+        "layer_thickness_mm", "viscosity_mPas"]
     assert set(ranking["model"]) == {"paper", "stokes", "master", "dem"}
     paper = ranking.set_index("model").loc["paper"]
     assert paper["chi2"] < 1e-3 and paper["rank"] == 1
