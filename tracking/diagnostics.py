@@ -111,26 +111,25 @@ def overlay(frame: np.ndarray, row: pd.Series, meta) -> np.ndarray:
         The recording's frame ``row["frame"]`` (8-bit, or more bits: scaled to 8).
     row : Series
         That frame's row of the Track table.
-    meta : TrackMeta
-        The recording's TrackMeta (wall and surface lines and their tilt).
+    meta : TrackMeta or SceneLines
+        The recording's TrackMeta, or the SceneLines the tracker found: the film-surface line
+        as the record keeps it (:meth:`~tracking.track.TrackMeta.surface_row_at`) and the
+        wall's row at the line's reference column.
 
     Returns
     -------
     ndarray, uint8, (rows, cols, 3)
         BGR image in the colours of :data:`OVERLAY_COLOURS`: wall line blue, film surface cyan
-        (both tilted by ``meta.tilt_rad`` about the frame's centre column; no surface line on a
-        dry wall, ``meta.dry``, where it is the wall), fitted outline and
-        centre green (yellow if the fit is "partial"), the bridge's neck red (its measured
-        width at its row). Lines are drawn anti-aliased at 1/16 px.
+        (the surface line of ``meta`` across the frame and the wall parallel to it, its tilt
+        ``meta.tilt_rad``; no surface line on a dry wall, ``meta.dry``, where it is the wall),
+        fitted outline and centre green (yellow if the fit is "partial"), the bridge's neck red
+        (its measured width at its row). Lines are drawn anti-aliased at 1/16 px.
     """
     img = cv2.cvtColor(grey8(frame), cv2.COLOR_GRAY2BGR)
     cols = img.shape[1]
-    slope = math.tan(meta.tilt_rad)
-    lines = _scene_items(meta)
-    for line_row, name in ((meta.wall_row_px, "wall"), (meta.surface_row_px, "film surface")):
-        if name not in lines:
-            continue
-        ends = [(0.0, line_row - slope * (cols - 1) / 2), (cols - 1.0, line_row + slope * (cols - 1) / 2)]
+    below_surface = {"wall": meta.wall_row_px - meta.surface_row_px, "film surface": 0.0}
+    for name in _scene_items(meta):
+        ends = [(c, float(meta.surface_row_at(c)) + below_surface[name]) for c in (0.0, cols - 1.0)]
         cv2.line(img, *[(round(c * _SUB), round(r * _SUB)) for c, r in ends], OVERLAY_COLOURS[name], 1,
                  cv2.LINE_AA, _SHIFT)
     if row["quality"] != "lost":

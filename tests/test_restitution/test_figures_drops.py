@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -20,6 +19,7 @@ from restitution.drop.frame_keeper import keep_frames
 from restitution.drop.kinematics import to_physical
 from tracking.diagnostics import OVERLAY_COLOURS, overlay, overlay_key
 from tracking.io import open_recording
+from tracking.scene import SceneLines
 from tracking.track import track_recording
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_videos"
@@ -77,8 +77,10 @@ def test_the_key_frame_strip_decodes_no_frame_again(tmp_path: Path) -> None:
     assert cv2.imread(str(tmp_path / "strip.jpg")) is not None
 
 
-def _meta(tilt_rad: float) -> SimpleNamespace:
-    return SimpleNamespace(wall_row_px=80.0, surface_row_px=70.0, tilt_rad=tilt_rad)
+def _meta(tilt_rad: float) -> SceneLines:
+    """The lines as inspect draws them (the per-drop strip passes the TrackMeta that keeps them)."""
+    return SceneLines(wall_row_px=80.0, surface_row_px=70.0, tilt_rad=tilt_rad, col_ref_px=100.0, dry=False,
+                      wall_scatter_px=0.1, surface_scatter_px=0.1)
 
 
 def _lost_row() -> pd.Series:
