@@ -1,8 +1,8 @@
 """The top of the report: one sentence on the run, what failed and why, and the headline
 numbers of every condition in a table narrow enough for a 1280 px screen.
 
-The column lists are kept here (the report's own choice of what a reader sees first); the
-full tables follow folded in the page.
+Which columns are conditions and quantities comes from :mod:`restitution.tables`; what a
+reader sees first of them is chosen here. The full tables follow folded in the page.
 """
 
 from __future__ import annotations
@@ -14,24 +14,43 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from restitution.condition.compare import COMPARE_COLUMNS, ci_summary
+from restitution import tables
+from restitution.condition.compare import ci_summary
 from restitution.outputs import parse_flag
-from restitution.report.html_table import natural_key, table_html
+from restitution.report.html_table import NO_UNIT, natural_key, table_html
 from simulate import plot_style as style
 
 #: failed recordings listed by name at the top of the report (the rest are counted)
 FAILED_SHOWN = 500
 
-#: condition quantities the headline table shows when they differ between conditions
-#: (when they are the same everywhere they are named once above it)
-QUANTITY_COLUMNS = ("layer_thickness_mm", "viscosity_mPas", "surface_tension_mN_m",
-                    "liquid_density_kg_m3", "granule_diameter_mm", "granule_density_kg_m3")
+
+def quantity_columns() -> list[str]:
+    """The condition quantities the headline table shows when they differ between conditions
+    (when they are the same everywhere they are named once above it).
+
+    Returns
+    -------
+    list of str
+        The numeric conditions :data:`restitution.tables.DROPS` declares, in the order the
+        figures' scheme (:data:`simulate.plot_style.QUANTITIES`) lists them (h_s, η, γ, ...),
+        those it does not know after.
+    """
+    order = list(style.QUANTITIES)
+    return sorted(tables.DROPS.names(tables.CONDITION, dtypes=("float",)),
+                  key=lambda c: order.index(c) if c in order else len(order))
+
 
 #: the quantities of the liquid (meaningless on a dry wall)
 LIQUID_QUANTITIES = ("viscosity_mPas", "surface_tension_mN_m", "liquid_density_kg_m3")
 
 #: stats.csv counts merged into the rows of compare.csv
 STATS_COUNTS = ("n", "n_failed", "n_stuck")
+
+
+def is_true(value: object) -> bool:
+    """A flag cell of a results table: True, False, or missing (``pd.NA`` of a declared
+    boolean column; NaN or empty in a table shown as it stands) as False."""
+    return value is not pd.NA and parse_flag(value)
 
 
 def run_summary(drops: pd.DataFrame | None, compare: pd.DataFrame | None,
@@ -51,7 +70,7 @@ def run_summary(drops: pd.DataFrame | None, compare: pd.DataFrame | None,
     parts = []
     if drops is not None and "status" in drops:
         ok = drops["status"].astype(str) == "ok"
-        stuck = int(drops.loc[ok, "stuck"].map(parse_flag).sum()) if "stuck" in drops else 0
+        stuck = int(drops.loc[ok, "stuck"].map(is_true).sum()) if "stuck" in drops else 0
         failed = int((~ok).sum())
         text = f"<b>{len(drops)}</b> recording{'s' if len(drops) != 1 else ''}: {int(ok.sum())} measured"
         text += f" ({stuck} stuck)" if stuck else ""
@@ -126,10 +145,6 @@ def failed_block(drops: pd.DataFrame | None) -> str:
     return "\n".join(parts)
 
 
-def _condition_columns(compare: pd.DataFrame) -> list[str]:
-    return [c for c in compare.columns if c not in COMPARE_COLUMNS]
-
-
 def condition_rows(compare: pd.DataFrame | None, stats: pd.DataFrame | None) -> pd.DataFrame | None:
     """One row per condition with what the headline table needs: compare.csv with stats.csv's
     drop counts, or stats.csv alone; in natural order of the condition names.
@@ -145,7 +160,7 @@ def condition_rows(compare: pd.DataFrame | None, stats: pd.DataFrame | None) -> 
         rows = stats.rename(columns={"v_impact_mean_m_s": "v_impact_m_s", "rupture_height_mean_mm": "rupture_height_mm"})
     else:
         rows = compare
-        key = [c for c in _condition_columns(compare) if stats is not None and c in stats]
+        key = [c for c in tables.group_columns(compare.columns, tables.COMPARE) if stats is not None and c in stats]
         counts = [c for c in STATS_COUNTS if stats is not None and c in stats]
         if key and counts and not stats.duplicated(key).any():
             rows = compare.merge(stats[key + counts], on=key, how="left")
@@ -160,11 +175,13 @@ def _labels(rows: pd.DataFrame) -> list[str]:
     for column in ("condition", "condition_label"):
         if column in rows and rows[column].notna().all() and rows[column].nunique() == len(rows):
             return rows[column].astype(str).tolist()
-    varying = [c for c in QUANTITY_COLUMNS if c in rows and rows[c].nunique(dropna=False) > 1]
+    varying = [c for c in quantity_columns() if c in rows and rows[c].nunique(dropna=False) > 1]
     return [style.series_label({c: r[c] for c in varying}) or "all drops" for _, r in rows.iterrows()]
 
 
 def _number(value: object, digits: int = 3) -> str:
+    if value is pd.NA:  # a missing count (nullable Int64)
+        return ""
     try:
         number = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -182,10 +199,10 @@ def _e_n_measured(row: pd.Series) -> str:
 
 
 def _e_n_simulated(row: pd.Series) -> str:
-    value = "0 <span class=\"note\">(sticks)</span>" if parse_flag(row.get("stuck_sim")) else _number(row.get("e_n_sim"))
+    value = "0 <span class=\"note\">(sticks)</span>" if is_true(row.get("stuck_sim")) else _number(row.get("e_n_sim"))
     if pd.isna(row.get("e_n_sim")) or not np.isfinite(float(row.get("e_n_ci_low", math.nan))):
         return value
-    if parse_flag(row.get("inside_ci")):
+    if is_true(row.get("inside_ci")):
         return f"{value} <span class=\"good\">inside CI</span>"
     return f"{value} <span class=\"bad\">outside CI</span>"
 
@@ -209,7 +226,7 @@ def _stuck(row: pd.Series) -> str:
         measured = "" if pd.isna(fraction) else f"{100 * float(fraction):.0f} %"
     if "stuck_sim" not in row.index or pd.isna(row["stuck_sim"]):
         return measured
-    return f"{measured} / {'sticks' if parse_flag(row['stuck_sim']) else 'rebounds'}"
+    return f"{measured} / {'sticks' if is_true(row['stuck_sim']) else 'rebounds'}"
 
 
 def _rupture(row: pd.Series) -> str:
@@ -218,6 +235,16 @@ def _rupture(row: pd.Series) -> str:
     if pd.notna(simulated) and not (pd.notna(measured) and abs(float(simulated) - float(measured)) < 5e-3):
         text += f" <span class=\"note\">(sim {_number(simulated, 2)})</span>"
     return text
+
+
+def _quantity_header(column: str) -> str:
+    """A quantity's header: its symbol and lab unit in the figures' scheme (``h_s (µm)``), else
+    its name and the unit :data:`restitution.tables.DROPS` declares."""
+    if column in style.QUANTITIES:
+        symbol, unit, _ = style.QUANTITIES[column]
+        return f"{symbol} ({unit})"
+    unit = tables.DROPS.column(column).unit
+    return column if unit in NO_UNIT else f"{column} ({unit})"
 
 
 def conditions_table(compare: pd.DataFrame | None, stats: pd.DataFrame | None) -> str:
@@ -240,7 +267,7 @@ def conditions_table(compare: pd.DataFrame | None, stats: pd.DataFrame | None) -
     if rows is None:
         return ""
     wet = rows[rows["layer_thickness_mm"] != 0] if "layer_thickness_mm" in rows else rows
-    present = [c for c in QUANTITY_COLUMNS if c in rows]
+    present = [c for c in quantity_columns() if c in rows]
     # a dry wall has no liquid: a liquid quantity varies if it differs between wet conditions
     over = {c: wet if c in LIQUID_QUANTITIES else rows for c in present}
     same = [c for c in present if c != "layer_thickness_mm" and len(over[c]) and over[c][c].notna().all()
@@ -248,9 +275,8 @@ def conditions_table(compare: pd.DataFrame | None, stats: pd.DataFrame | None) -
     varying = [c for c in present if c not in same and rows[c].nunique(dropna=False) > 1]
     table = pd.DataFrame({"condition": [html.escape(v) for v in rows["label_"]]})
     for column in varying:
-        symbol, unit, _ = style.QUANTITIES[column]
-        table[f"{symbol} ({unit})"] = [_number(style.lab_value(column, float(v)), 4).rstrip("0").rstrip(".")
-                                       if pd.notna(v) else "" for v in rows[column]]
+        table[_quantity_header(column)] = [_number(style.lab_value(column, float(v)), 4).rstrip("0").rstrip(".")
+                                           if pd.notna(v) else "" for v in rows[column]]
     table["drops measured"] = [_drops(r) for _, r in rows.iterrows()]
     if "v_impact_m_s" in rows:
         table["v (m/s)"] = [_number(v, 2) for v in rows["v_impact_m_s"]]

@@ -10,22 +10,29 @@ gallery pages of that many drops each (``report_drops/page-0001.html``, ...), so
 ``report.html`` stays a few hundred kB at 10,000 drops. Keep the page with its results folder
 (copy the folder, not the file alone).
 
-Which file is what (all optional except that at least one table or figure must exist):
+Which file is what (all optional except that at least one table or figure must exist; the
+tables are read with the dtypes :mod:`restitution.tables` declares, and their columns' roles
+and units are taken from there):
 
-=============================  ==========================================================
-``compare.csv``                per-condition measured vs simulated table
-``stats.csv``                  per-condition statistics of ``wetimpact stats``
-``drops.csv``                  one row per drop of ``wetimpact process``
-``run.json``                   settings, versions and inputs of ``process`` / ``stats``
-``compare.json``               settings of ``compare`` (model parameters, rupture rule, fit)
-``figures/compare_*.png``      comparison figures (Fig 11-13 style)
-``figures/**/<video>*``        per-drop figures (PNG or JPEG): a file counts as per-drop
-                               when its name, or a folder's, starts with a ``video`` value
-                               of drops.csv followed by a non-alphanumeric character
-other ``figures/**/*.png``     statistics figures (Fig 8-10 style, distributions), except
-                               under ``figures/drops/`` (per-drop figures of recordings no
-                               longer in drops.csv)
-=============================  ==========================================================
+=================================  ======================================================
+``compare.csv``                    per-condition measured vs simulated table
+``stats.csv``                      per-condition statistics of ``wetimpact stats``
+``stats_drops.csv``                which drop is in which condition, and its outlier flag
+``drops.csv``                      one row per drop of ``wetimpact process``
+``run.json``                       settings, versions and inputs of ``process`` / ``stats``
+                                   (its ``condition_columns``: the drops' conditions)
+``compare.json``                   settings of ``compare`` (model parameters, rupture
+                                   rule, fit)
+``figures/compare_*.png``          comparison figures (Fig 11-13 style)
+drops.csv's ``figure_vx_file``,    a drop's v(x) curve and key-frame strip (the files its
+``figure_overlay_file``            row names)
+``figures/compare_drops/``         a drop's measured-vs-simulated figure of ``compare``,
+                                   ``<video>_sim.png`` (its video name made a file name by
+                                   :func:`restitution.outputs.safe_name`)
+other ``figures/**/*.png``         statistics figures (Fig 8-10 style, distributions),
+                                   except under the per-drop folders ``figures/drops/`` and
+                                   ``figures/compare_drops/``
+=================================  ======================================================
 """
 
 from __future__ import annotations
@@ -36,24 +43,30 @@ import html
 import json
 import os
 import platform
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote
 
 import pandas as pd
 
+from restitution import tables
 from restitution.condition.stats_plots import SPEED_SPREAD, speeds_differ
 from restitution.errors import ReportError
-from restitution.outputs import distribution_version, parse_flag, read_csv_table, write_text
-from restitution.report.headline import conditions_table, failed_block, failure_reason, run_summary
+from restitution.outputs import distribution_version, read_csv_table, recorded_conditions, safe_name, write_text
+from restitution.report.headline import conditions_table, failed_block, failure_reason, is_true, run_summary
 from restitution.report.html_table import natural_key, table_html
 from restitution.report.template import FIGURE, LINKED_FIGURE, PAGE, SECTION
 
 #: drops per gallery page; up to this many the gallery is on report.html itself
 GALLERY_PAGE_DROPS = 100
 
-#: figure files the report shows
-FIGURE_EXTENSIONS = (".png", ".jpg", ".jpeg")
+#: the results tables the report reads (keys of :attr:`ReportInputs.tables`)
+REPORT_TABLES = {"compare": tables.COMPARE, "stats": tables.STATS, "stats_drops": tables.STATS_DROPS,
+                 "drops": tables.DROPS}
+
+#: folders of ``figures/`` that hold per-drop figures (of process, of compare): never statistics figures
+DROP_FIGURE_FOLDERS = ("drops", "compare_drops")
 
 #: distributions whose versions the report lists
 REPORTED_PACKAGES = (
@@ -61,11 +74,9 @@ REPORTED_PACKAGES = (
     "tifffile", "click",
 )
 
-#: drops.csv columns shown in the per-drop table (those present)
-DROP_COLUMNS = (
-    "video", "status", "e_n", "e_n_err", "v_impact_m_s", "v_rebound_m_s", "stuck",
-    "t_rupture_ms", "rupture_height_mm", "layer_thickness_mm", "viscosity_mPas", "error",
-)
+#: drops.csv columns the per-drop table opens with and ends with; between them come the result
+#: columns :data:`restitution.tables.DROPS` declares and the drops' conditions (:func:`drop_columns`)
+DROP_LEADING_COLUMNS, DROP_TRAILING_COLUMNS = ("video", "status"), ("error",)
 
 
 @dataclass(frozen=True)
@@ -77,13 +88,23 @@ class ReportInputs:
     run_dir : Path
         The results folder.
     tables : dict[str, pandas.DataFrame]
-        ``"compare"``, ``"stats"``, ``"drops"`` when the CSV files exist.
+        ``"compare"``, ``"stats"``, ``"stats_drops"``, ``"drops"`` when the CSV files exist
+        (:data:`REPORT_TABLES`), read with their declared dtypes.
     settings : dict[str, dict]
         ``"run"`` (run.json) and ``"compare"`` (compare.json) when they exist.
     compare_figures, stats_figures : list[Path]
         PNG figures, sorted by name.
-    drop_figures : dict[str, list[Path]]
-        Per-drop figures keyed by the drop's ``video`` value.
+    drop_figures : dict[str, list[tuple[str, Path]]]
+        Per-drop figures keyed by the drop's ``video`` value: (caption, file) in the order
+        shown.
+    conditions : list of str
+        The drops' condition columns (:func:`restitution.tables.drop_conditions` of run.json's
+        ``condition_columns``).
+    outliers : set of str
+        The drops stats_drops.csv flags as outliers of their condition.
+    notes : list of str
+        Why a table is shown as it stands rather than in its declared dtypes (a cell edited by
+        hand that is not of its column's type).
     """
 
     run_dir: Path
@@ -91,7 +112,10 @@ class ReportInputs:
     settings: dict[str, dict] = field(default_factory=dict)
     compare_figures: list[Path] = field(default_factory=list)
     stats_figures: list[Path] = field(default_factory=list)
-    drop_figures: dict[str, list[Path]] = field(default_factory=dict)
+    drop_figures: dict[str, list[tuple[str, Path]]] = field(default_factory=dict)
+    conditions: list[str] = field(default_factory=list)
+    outliers: set[str] = field(default_factory=set)
+    notes: list[str] = field(default_factory=list)
 
 
 def collect_report_inputs(run_dir: str | Path) -> ReportInputs:
@@ -109,16 +133,18 @@ def collect_report_inputs(run_dir: str | Path) -> ReportInputs:
     Raises
     ------
     ReportError
-        If the folder does not exist or holds neither a table nor a figure.
+        If the folder does not exist or holds neither a table nor a figure, or a table or
+        settings file is not readable.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ReportError(f"{run_dir}: results folder does not exist")
-    tables = {}
-    for name in ("compare", "stats", "drops"):
-        path = run_dir / f"{name}.csv"
+    found, notes = {}, []
+    for name, schema in REPORT_TABLES.items():
+        path = run_dir / schema.file
         if path.is_file():
-            tables[name] = read_csv_table(path, ReportError)
+            found[name], note = _read_table(path, schema)
+            notes += [note] if note else []
     settings = {}
     for name in ("run", "compare"):
         path = run_dir / f"{name}.json"
@@ -128,54 +154,85 @@ def collect_report_inputs(run_dir: str | Path) -> ReportInputs:
             except (json.JSONDecodeError, UnicodeDecodeError) as exc:
                 raise ReportError(f"{path}: not valid JSON ({exc})") from exc
 
-    videos = _drop_videos(tables.get("drops"))
     compare_figures, stats_figures = [], []
-    drop_figures: dict[str, list[Path]] = {}
     figures_dir = run_dir / "figures"
-    for path in sorted(_figure_files(figures_dir)):
-        parts = path.relative_to(figures_dir).parts
-        if len(parts) == 1 and path.name.startswith("compare_"):
-            compare_figures.append(path)
-            continue
-        video = next((v for v in (_drop_named(part, videos) for part in reversed(parts)) if v), None)
-        if video is not None:
-            drop_figures.setdefault(video, []).append(path)
-        elif parts[0] != "drops" and path.suffix == ".png":  # figures/drops/ of a recording no longer in drops.csv: stale
-            stats_figures.append(path)
-    if not tables and not compare_figures and not stats_figures and not drop_figures:
+    for path in sorted(_condition_figure_files(figures_dir)):
+        top_level = path.parent == figures_dir
+        (compare_figures if top_level and path.name.startswith("compare_") else stats_figures).append(path)
+    drops = found.get("drops")
+    rows = [] if drops is None or "video" not in drops else drops.to_dict("records")
+    compared = figures_dir / "compare_drops"
+    simulated = {n: compared / n for n in os.listdir(compared) if n.endswith("_sim.png")} if compared.is_dir() else {}
+    drop_figures = {str(row["video"]): files for row in rows if (files := _drop_figure_files(run_dir, row, simulated))}
+    recorded = recorded_conditions(run_dir, ReportError)
+    conditions = [] if drops is None else tables.drop_conditions(drops.columns, recorded)
+    if not found and not compare_figures and not stats_figures and not drop_figures:
         raise ReportError(
             f"{run_dir}: no drops.csv, stats.csv, compare.csv or figures/*.png found; "
             "run `wetimpact process`, `stats` and `compare` into this folder first"
         )
-    return ReportInputs(run_dir, tables, settings, compare_figures, stats_figures, drop_figures)
+    return ReportInputs(run_dir, found, settings, compare_figures, stats_figures, drop_figures, conditions,
+                        _outliers(found.get("stats_drops")), notes)
 
 
-def _figure_files(figures_dir: Path) -> list[Path]:
-    """Every figure file below ``figures_dir`` (one walk of the tree, not one per extension)."""
+def _read_table(path: Path, schema: tables.Table) -> tuple[pd.DataFrame, str]:
+    """A results table in the dtypes ``schema`` declares; one with a cell edited by hand that is
+    not of its column's type as it stands, with a note saying so (the report shows what the
+    file holds; stats and compare refuse such a cell).
+
+    Raises
+    ------
+    ReportError
+        The file is not a readable CSV table.
+    """
+    try:
+        return schema.read_csv(path), ""
+    except ValueError as exc:
+        table = read_csv_table(path, ReportError)
+        return table, (f"{schema.file} is shown as it stands: a cell is not of its column's type "
+                       f"({exc.__cause__ or exc}; edited by hand?).")
+
+
+def _condition_figure_files(figures_dir: Path) -> list[Path]:
+    """Every PNG figure below ``figures_dir`` outside its per-drop folders
+    (:data:`DROP_FIGURE_FOLDERS`, not walked: they hold two files a drop)."""
     found = []
-    for folder, _, names in os.walk(figures_dir):
-        found += [Path(folder) / n for n in names if n.lower().endswith(FIGURE_EXTENSIONS) and not n.startswith(".")]
+    for folder, subfolders, names in os.walk(figures_dir):
+        if Path(folder) == figures_dir:
+            subfolders[:] = [d for d in subfolders if d not in DROP_FIGURE_FOLDERS]
+        found += [Path(folder) / n for n in names if n.lower().endswith(".png") and not n.startswith(".")]
     return found
 
 
-def _drop_videos(drops: pd.DataFrame | None) -> dict[str, str]:
-    """Every way a drop's figure file may be named (the ``video`` value, its stem and name),
-    mapped to the ``video`` value."""
-    if drops is None or "video" not in drops:
-        return {}
-    names: dict[str, str] = {}
-    for value in (str(v) for v in drops["video"].dropna().unique()):
-        for name in (Path(value).stem, Path(value).name, value):
-            names[name] = value
-    return names
+def _drop_figure_files(run_dir: Path, row: dict, simulated: dict[str, Path]) -> list[tuple[str, Path]]:
+    """A drop's figures that exist, with their captions, in the order shown: its v(x) curve
+    (paper Fig 7) and key-frame strip as its drops.csv row names them, and between the two
+    compare's measured-vs-simulated figure, ``<safe_name(video)>_sim.png`` of ``simulated``
+    (the files of ``figures/compare_drops/`` by name)."""
+    files = [("v(x), Fig 7", _named_file(run_dir, row.get("figure_vx_file"))),
+             ("measured vs simulated", simulated.get(f"{safe_name(str(row['video']))}_sim.png")),
+             ("frames with fits", _named_file(run_dir, row.get("figure_overlay_file")))]
+    return [(caption, path) for caption, path in files if path is not None]
 
 
-def _drop_named(name: str, videos: dict[str, str]) -> str | None:
-    """The drop whose figure (or figure folder) ``name`` is: the longest known video name that
-    ``name`` starts with, followed by a non-alphanumeric character or the end (``thin_01``
-    does not claim ``thin_010_vx.png``)."""
-    ends = [k for k in range(len(name), 0, -1) if k == len(name) or not name[k].isalnum()]
-    return next((videos[name[:k]] for k in ends if name[:k] in videos), None)
+def _named_file(run_dir: Path, cell: object) -> Path | None:
+    """The file a drops.csv cell names relative to ``run_dir``, if it is there; None for an
+    empty cell, a missing file or one that would lead out of the folder (an absolute path or
+    ``..``: the page refers to nothing outside its results folder)."""
+    if not isinstance(cell, str) or not cell.strip():
+        return None
+    relative = os.path.normpath(cell)
+    if os.path.isabs(relative) or relative.split(os.sep)[0] == os.pardir:
+        return None
+    path = run_dir / relative
+    return path if path.is_file() else None
+
+
+def _outliers(members: pd.DataFrame | None) -> set[str]:
+    """The drops stats_drops.csv (``members``) flags as outliers of their condition."""
+    if members is None or not {"video", "outlier"} <= set(members.columns):
+        return set()
+    return {str(video) for video, flag in zip(members["video"], members["outlier"]) if is_true(flag)}
 
 
 def render_report(inputs: ReportInputs, *, title: str | None = None, output: Path | None = None) -> str:
@@ -220,7 +277,8 @@ def render_report(inputs: ReportInputs, *, title: str | None = None, output: Pat
     nav = _nav([("failed", f"failed ({n_failed})"), ("conditions", "conditions"),
                 ("compare-figures", "measured vs simulated"), ("stats-figures", "statistics"),
                 ("drops", f"drops ({len(entries)})"), ("settings", "settings")])
-    return _page(inputs, title, sections, summary=run_summary(drops, compare, stats), nav=nav)
+    notes = "".join(f"<p class=\"note\">{html.escape(note)}</p>" for note in inputs.notes)
+    return _page(inputs, title, sections, summary=run_summary(drops, compare, stats), notes=notes, nav=nav)
 
 
 def render_gallery_pages(inputs: ReportInputs, *, title: str | None = None,
@@ -316,13 +374,14 @@ def _remove_stale_pages(gallery_dir: Path, n_pages: int) -> None:
             page.unlink()
 
 
-def _page(inputs: ReportInputs, title: str, sections: list[str], *, summary: str = "", nav: str = "") -> str:
+def _page(inputs: ReportInputs, title: str, sections: list[str], *, summary: str = "", notes: str = "",
+          nav: str = "") -> str:
     return PAGE.substitute(
         title=html.escape(title),
         version=html.escape(distribution_version("wetimpact", missing="not installed")),
         generated=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         run_dir=html.escape(str(inputs.run_dir)),
-        summary=f"<p class=\"summary\">{summary}</p>" if summary else "",
+        summary=(f"<p class=\"summary\">{summary}</p>" if summary else "") + notes,
         nav=nav,
         sections="\n".join(sections),
     )
@@ -351,12 +410,12 @@ def _conditions_body(inputs: ReportInputs) -> str:
                      "condition's mean impact speed. Rupture heights in mm above the film; "
                      "\"(sim ...)\" where the simulation's differs from the measured one.</p>")
         parts.append("<details><summary>Full comparison table (compare.csv)</summary>"
-                     f"{table_html(compare)}</details>")
+                     f"{table_html(compare, schemas=(tables.COMPARE, tables.DROPS))}</details>")
     else:
         parts.append("<p class=\"bad\">No compare.csv: run <code>wetimpact compare</code>.</p>")
     if stats is not None:
         parts.append("<details><summary>Full statistics table (stats.csv)</summary>"
-                     f"{table_html(stats)}</details>")
+                     f"{table_html(stats, schemas=(tables.STATS, tables.DROPS))}</details>")
     return "\n".join(parts)
 
 
@@ -429,41 +488,63 @@ def _figures_body(paths: list[Path]) -> str:
                      for p in sorted(paths, key=lambda p: _caption_rank(p.stem)))
 
 
-def _drop_entries(inputs: ReportInputs) -> list[tuple[str, dict | None]]:
-    """The drops of the gallery with their rows, in natural order of their names (``drop_2``
-    before ``drop_10``): every drop of drops.csv and the drops with figures but no row."""
+def drop_columns(columns: Iterable[str], conditions: Sequence[str]) -> list[str]:
+    """The drops.csv columns of the per-drop table, of those ``columns`` holds.
+
+    Parameters
+    ----------
+    columns : iterable of str
+        drops.csv's columns.
+    conditions : sequence of str
+        Its condition columns (:attr:`ReportInputs.conditions`).
+
+    Returns
+    -------
+    list of str
+        :data:`DROP_LEADING_COLUMNS`, every result column :data:`restitution.tables.DROPS`
+        declares, the conditions, :data:`DROP_TRAILING_COLUMNS`; a column neither declared nor
+        a condition (added by hand) is not shown.
+    """
+    present = set(columns)
+    wanted = (*DROP_LEADING_COLUMNS, *tables.DROPS.names(tables.RESULT), *conditions, *DROP_TRAILING_COLUMNS)
+    return [c for c in dict.fromkeys(wanted) if c in present]
+
+
+def _drop_entries(inputs: ReportInputs) -> list[tuple[str, dict]]:
+    """The drops of drops.csv with their rows, in natural order of their names (``drop_2``
+    before ``drop_10``)."""
     drops = inputs.tables.get("drops")
     rows = [] if drops is None or "video" not in drops else drops.to_dict("records")
-    entries = [(str(r["video"]), r) for r in rows]
-    listed = {video for video, _ in entries}
-    entries += [(video, None) for video in inputs.drop_figures if video not in listed]
-    return sorted(entries, key=lambda entry: natural_key(entry[0]))
+    return sorted(((str(r["video"]), r) for r in rows), key=lambda entry: natural_key(entry[0]))
 
 
-def _gallery_body(inputs: ReportInputs, entries: list[tuple[str, dict | None]], page_dir: Path) -> str:
+def _gallery_body(inputs: ReportInputs, entries: list[tuple[str, dict]], page_dir: Path) -> str:
     """The drops table and every drop's figures as linked thumbnails, for ``entries``."""
     parts = []
     drops = inputs.tables.get("drops")
+    outliers = inputs.outliers
     if drops is not None:
-        columns = [c for c in DROP_COLUMNS if c in drops]
-        shown = pd.DataFrame([row for _, row in entries if row is not None], columns=list(drops.columns))
-        parts.append(f"<details><summary>Per-drop table ({len(shown)} drops)</summary>"
-                     f"{table_html(shown[columns], text_columns=('video', 'status', 'error'))}</details>")
+        shown = pd.DataFrame([row for _, row in entries], columns=list(drops.columns))
+        shown = shown[drop_columns(drops.columns, inputs.conditions)]
+        if outliers:  # the column only when stats flagged a drop
+            shown = shown.assign(outlier=["yes" if video in outliers else "" for video, _ in entries])
+        table = table_html(shown, text_columns=(*tables.DROPS.names(dtypes=("str",)), "outlier"),
+                           schemas=(tables.DROPS, tables.STATS_DROPS))
+        parts.append(f"<details><summary>Per-drop table ({len(shown)} drops)</summary>{table}</details>")
     if not inputs.drop_figures:
         parts.append("<p class=\"note\">No per-drop figures.</p>")
     for video, row in entries:
-        paths = sorted(inputs.drop_figures.get(video, []), key=lambda p: _figure_rank(p.stem))
-        figures = "".join(LINKED_FIGURE.substitute(
-            href=_link(p, page_dir), alt=html.escape(p.stem), caption=html.escape(_figure_kind(p.stem, video)))
-            for p in paths)
-        failed = row is not None and str(row.get("status")) != "ok"
+        figures = "".join(LINKED_FIGURE.substitute(href=_link(path, page_dir), alt=html.escape(path.stem),
+                                                   caption=html.escape(caption))
+                          for caption, path in inputs.drop_figures.get(video, []))
+        failed = str(row.get("status")) != "ok"
         parts.append(f"<div class=\"drop{' failed' if failed else ''}\"><h4>{html.escape(video)}"
-                     f"<span class=\"note\">{_drop_line(row)}</span></h4>"
+                     f"<span class=\"note\">{_drop_line(row, video in outliers)}</span></h4>"
                      f"<div class=\"row\">{figures}</div></div>")
     return "\n".join(parts)
 
 
-def _gallery_index(entries: list[tuple[str, dict | None]], folder: str) -> str:
+def _gallery_index(entries: list[tuple[str, dict]], folder: str) -> str:
     """Links to the gallery pages, each named by its drop range and first and last video."""
     items = []
     for k in range(0, len(entries), GALLERY_PAGE_DROPS):
@@ -496,28 +577,12 @@ def _link(path: Path, page_dir: Path) -> str:
     return quote(Path(relative).as_posix())
 
 
-#: order of a drop's figures: the Fig 7 v(x) curve, the comparison with the model, the rest
-FIGURE_ORDER = ("_vx", "_sim", "_overlay")
-
-
-def _figure_rank(stem: str) -> int:
-    return next((i for i, tag in enumerate(FIGURE_ORDER) if stem.endswith(tag)), len(FIGURE_ORDER))
-
-
-def _figure_kind(stem: str, video: str) -> str:
-    kind = stem[len(video):].strip("_-. ") if stem.startswith(video) else stem
-    return {"vx": "v(x), Fig 7", "sim": "measured vs simulated", "overlay": "frames with fits"
-            }.get(kind, kind or stem)
-
-
-def _drop_line(row: dict | None) -> str:
-    if row is None:
-        return ""
+def _drop_line(row: dict, outlier: bool) -> str:
     if str(row.get("status")) != "ok":
         return f" &mdash; failed: {html.escape(failure_reason(row))}"
-    if parse_flag(row.get("stuck")):
-        return " &mdash; stuck (e_n = 0)"
-    return f" &mdash; e_n = {_number(row.get('e_n'))} ± {_number(row.get('e_n_err'))}"
+    measured = (" &mdash; stuck (e_n = 0)" if is_true(row.get("stuck"))
+                else f" &mdash; e_n = {_number(row.get('e_n'))} ± {_number(row.get('e_n_err'))}")
+    return measured + (", an outlier of its condition (stats_drops.csv)" if outlier else "")
 
 
 def _number(value: object) -> str:

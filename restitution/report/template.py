@@ -42,6 +42,7 @@ td.text, th.text { text-align: left; }
 table.headline td { white-space: nowrap; }
 table.failed td { overflow-wrap: anywhere; }
 span.ci { color: #555; }
+th span.unit { font-weight: normal; color: #555; }
 figure { display: inline-block; margin: 0.5em; vertical-align: top; }
 figure img { max-width: 36em; height: auto; border: 1px solid #ddd; }
 figure.thumb img { max-width: 16em; max-height: 12em; }

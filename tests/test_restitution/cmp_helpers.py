@@ -62,13 +62,19 @@ def save_line_figure(path: Path, size_in: tuple[float, float] = (6.0, 4.0)) -> P
 
 
 def make_results_folder(run_dir: Path) -> Path:
-    """A results folder as process/stats/compare would leave it: tables, run.json, figures."""
+    """A results folder as process/stats/compare would leave it: tables, run.json, figures
+    (each drop's v(x) figure where process puts it, named by its row's ``figure_vx_file``)."""
+    from restitution.drop.figures import drop_figure_paths
+
     run_dir.mkdir(parents=True, exist_ok=True)
+    videos = ["thin_01", "thin_02", "thin_10"]
+    figures = [drop_figure_paths(run_dir, video)["vx"] for video in videos]
     pd.DataFrame({
-        "video": ["thin_01", "thin_02", "thin_10"], "status": ["ok", "ok", "ok"],
+        "video": videos, "status": ["ok", "ok", "ok"],
         "e_n": [0.61, 0.63, 0.62], "e_n_err": [0.01, 0.01, 0.01],
         "v_impact_m_s": [2.36, 2.35, 2.37], "stuck": [False, False, False],
         "layer_thickness_mm": [0.2, 0.2, 0.2], "viscosity_mPas": [4.5, 4.5, 4.5],
+        "figure_vx_file": [path.relative_to(run_dir).as_posix() for path in figures],
     }).to_csv(run_dir / "drops.csv", index=False)
     pd.DataFrame({"layer_thickness_mm": [0.2], "viscosity_mPas": [4.5], "n": [3],
                   "e_n_mean": [0.62], "e_n_ci_low": [0.61], "e_n_ci_high": [0.63]}
@@ -79,8 +85,8 @@ def make_results_folder(run_dir: Path) -> Path:
     (run_dir / "run.json").write_text('{"settings": {"jobs": 2}, "inputs": ["sample_videos"]}')
     save_line_figure(run_dir / "figures" / "compare_fig11_e_n_vs_layer.png")
     save_line_figure(run_dir / "figures" / "stats_e_n_vs_layer.png")
-    for video in ("thin_01", "thin_02", "thin_10"):
-        save_line_figure(run_dir / "figures" / "drops" / f"{video}_fig7.png", size_in=(8.0, 6.0))
+    for path in figures:
+        save_line_figure(path, size_in=(8.0, 6.0))
     return run_dir
 
 

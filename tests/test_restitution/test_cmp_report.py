@@ -27,12 +27,32 @@ def test_figures_are_sorted_into_compare_stats_and_per_drop(tmp_path: Path) -> N
     inputs = collect_report_inputs(run_dir)
     assert [p.name for p in inputs.compare_figures] == ["compare_fig11_e_n_vs_layer.png"]
     assert [p.name for p in inputs.stats_figures] == ["stats_e_n_vs_layer.png"]
-    # thin_01 must not swallow thin_10's figure: a video name ends at a non-alphanumeric
-    assert {v: [p.name for p in ps] for v, ps in inputs.drop_figures.items()} == {
-        "thin_01": ["thin_01_fig7.png"], "thin_02": ["thin_02_fig7.png"],
-        "thin_10": ["thin_10_fig7.png"],
-    }
+    assert {v: [(caption, p.name) for caption, p in files] for v, files in inputs.drop_figures.items()} == {
+        video: [("v(x), Fig 7", f"{video}_vx.png")] for video in ("thin_01", "thin_02", "thin_10")}
     assert set(inputs.tables) == {"compare", "stats", "drops"}
+
+
+def test_a_drops_figures_are_the_files_its_row_names(tmp_path: Path) -> None:
+    """drops.csv's figure_vx_file and figure_overlay_file, and compare's figure of the drop;
+    nothing found by its name under figures/, nothing outside the results folder."""
+    run_dir = make_results_folder(tmp_path / "res")
+    drops = pd.read_csv(run_dir / "drops.csv")
+    elsewhere = save_line_figure(run_dir / "figures" / "mine" / "first.png")  # named by the row: shown
+    drops["figure_overlay_file"] = ["figures/mine/first.png", "../outside.png", ""]
+    save_line_figure(tmp_path / "outside.png")
+    drops.loc[2, "figure_vx_file"] = "figures/drops/gone.png"  # named but not there
+    drops.to_csv(run_dir / "drops.csv", index=False)
+    sim = save_line_figure(run_dir / "figures" / "compare_drops" / "thin_01_sim.png")
+    # by name only, never by a row: a stale figure of process and one of compare
+    save_line_figure(drop_figure_paths(run_dir, "thin_10")["overlay"].with_name("thin_10_overlay.png"))
+    save_line_figure(run_dir / "figures" / "compare_drops" / "thin_1_sim.png")
+    inputs = collect_report_inputs(run_dir)
+    assert {v: [(caption, p) for caption, p in files] for v, files in inputs.drop_figures.items()} == {
+        "thin_01": [("v(x), Fig 7", run_dir / drops.loc[0, "figure_vx_file"]), ("measured vs simulated", sim),
+                    ("frames with fits", elsewhere)],
+        "thin_02": [("v(x), Fig 7", run_dir / drops.loc[1, "figure_vx_file"])]}
+    # a folder of figures that is neither per-drop folder holds statistics figures
+    assert [p.name for p in inputs.stats_figures] == ["first.png", "stats_e_n_vs_layer.png"]
 
 
 def _links(page: Path) -> list[str]:
@@ -77,18 +97,18 @@ def _many_drops_folder(run_dir: Path, n: int, n_failed: int) -> Path:
     make_results_folder(run_dir)
     videos = [f"drop_{i:05d}" for i in range(n)]
     failed = [i < n_failed for i in range(n)]
+    errors = [f"drop_{i:05d}.avi: no wall found" if f else "" for i, f in enumerate(failed)]
+    errors[0] += ": " + "a long message; " * 100  # a cell longer than the page shows
+    figures = [drop_figure_paths(run_dir, video)["vx"] for video in videos]
     pd.DataFrame({
-        "video": videos, "status": ["error" if f else "ok" for f in failed],
-        "error": [f"drop_{i:05d}.avi: no wall found" if f else "" for i, f in enumerate(failed)],
+        "video": videos, "status": ["error" if f else "ok" for f in failed], "error": errors,
         "e_n": [0.6 + 1e-5 * i for i in range(n)], "e_n_err": 0.001, "stuck": False,
         "layer_thickness_mm": 0.2, "viscosity_mPas": 4.5,
+        "figure_vx_file": ["" if bad else path.relative_to(run_dir).as_posix() for path, bad in zip(figures, failed)],
     }).to_csv(run_dir / "drops.csv", index=False)
-    stats = pd.read_csv(run_dir / "stats.csv").assign(videos=";".join(videos))  # as `stats` lists them
-    stats.to_csv(run_dir / "stats.csv", index=False)
     vx = save_line_figure(run_dir.parent / "one_vx.png")
-    for video, bad in zip(videos, failed):
+    for target, bad in zip(figures, failed):
         if not bad:
-            target = drop_figure_paths(run_dir, video)["vx"]
             target.parent.mkdir(parents=True, exist_ok=True)
             os.link(vx, target)
     return run_dir
@@ -104,7 +124,7 @@ def test_the_report_of_10000_drops_stays_small_and_pages_the_gallery(tmp_path: P
     assert max(p.stat().st_size for p in pages) < 1e6
     text = page.read_text(encoding="utf-8")
     assert text.count("<img ") == 2  # only the per-condition figures: drops are on the pages
-    assert "more characters in the CSV file" in text  # stats.csv's list of 10,000 videos is cut
+    assert "more characters in the CSV file" in text  # the long error is cut
     assert f"{n_failed} of {n}" in text and "drop_00029.avi: no wall found" in text
     assert all((page.parent / unquote(link)).is_file() for link in _links(page))
     last = pages[-1].read_text(encoding="utf-8")
