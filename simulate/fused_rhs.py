@@ -22,7 +22,7 @@ Acceleration = Callable[[float, float], float]
 
 def fused_acceleration(setup: ImpactSetup, segment: SegmentSpec) -> Acceleration:
     """a(y, v) of the segment in one closure (m/s^2); y is the segment's local position."""
-    active = {name for name in segment.forces if setup.enabled(name)}
+    active = setup.active_forces.intersection(segment.forces)  # (as setup.enabled, at once)
     m, g = setup.mass_kg, setup.params.gravity_m_s2
     inv_m = 1.0 / m
     weight = m * g if "gravity" in active else 0.0
@@ -33,7 +33,7 @@ def fused_acceleration(setup: ImpactSetup, segment: SegmentSpec) -> Acceleration
     return _film(setup, segment, active, weight, inv_m)
 
 
-def _contact(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight: float,
+def _contact(setup: ImpactSetup, segment: SegmentSpec, active: frozenset[str], weight: float,
              inv_m: float) -> Acceleration:
     k = setup.stiffness_n_m1_5 * inv_m if "contact_elastic" in active else 0.0
     c = setup.damping_n_s_m1_25 * inv_m if "contact_damping" in active else 0.0
@@ -45,6 +45,7 @@ def _contact(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight:
         two_r, three_r, x0 = 2.0 * r, 3.0 * r, setup.origin_m(segment)
         drag_k, drag_a, drag_b = drag
         weight_m, buoy_m, drag_m = weight * inv_m, buoy * inv_m, drag_k * inv_m
+        drag_equator = drag_m * r * (two_r - r)  # the wetted cross-section past x = R
         sqrt = math.sqrt
 
         def wet(y: float, v: float) -> float:
@@ -52,14 +53,15 @@ def _contact(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight:
                 return film(y, v)
             # film(y, v) inlined (buoyancy and drag of the immersed granule, x > 0)
             x = x0 + y
-            hc = x if x < two_r else two_r
-            ha = x if x < r else r
             speed = v if v >= 0.0 else -v
+            drag = (drag_a + drag_b * sqrt(speed) + 0.4 * speed) * v
+            if x < r:  # below the equator: the cap's and the wetted height are x
+                liquid = x * (buoy_m * x * (three_r - x) + drag_m * (two_r - x) * drag)
+            else:
+                hc = x if x < two_r else two_r
+                liquid = buoy_m * hc * hc * (three_r - hc) + drag_equator * drag
             q = y**0.25
-            return (weight_m - buoy_m * hc * hc * (three_r - hc)
-                    - drag_m * ha * (two_r - ha) * (drag_a + drag_b * sqrt(speed)
-                                                    + 0.4 * speed) * v
-                    - (k * y * q + c * v) * q)
+            return weight_m - liquid - (k * y * q + c * v) * q
 
         return wet
     gravity_accel = weight * inv_m
@@ -73,7 +75,8 @@ def _contact(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight:
     return dry
 
 
-def _bridge(setup: ImpactSetup, active: set[str], weight: float, inv_m: float) -> Acceleration:
+def _bridge(setup: ImpactSetup, active: frozenset[str], weight: float,
+            inv_m: float) -> Acceleration:
     geo = setup.bridge
     assert geo is not None
     liq = setup.params.liquid
@@ -113,7 +116,7 @@ def _bridge(setup: ImpactSetup, active: set[str], weight: float, inv_m: float) -
 
 
 def _film_constants(setup: ImpactSetup,
-                    active: set[str]) -> tuple[float, tuple[float, float, float]]:
+                    active: frozenset[str]) -> tuple[float, tuple[float, float, float]]:
     """Buoyancy constant ρ_l g π/3 (N/m^3) and the drag constants (k, a, b) of the film.
 
     Buoyancy = buoy h^2 (3R - h) for the immersed cap of height h; drag =
@@ -130,7 +133,7 @@ def _film_constants(setup: ImpactSetup,
     return buoy, (drag_k, drag_a, drag_b)
 
 
-def _film(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight: float,
+def _film(setup: ImpactSetup, segment: SegmentSpec, active: frozenset[str], weight: float,
           inv_m: float) -> Acceleration:
     p = setup.params
     liq = p.liquid
@@ -147,25 +150,30 @@ def _film(setup: ImpactSetup, segment: SegmentSpec, active: set[str], weight: fl
     sin_t, cos_t = math.sin(theta), math.cos(theta)
     lub = 6.0 * math.pi * liq.viscosity_pa_s * r * r if "lubrication" in active else 0.0
     inv_r, three_r = 1.0 / r, 3.0 * r
+    # the constants divided by m once: the closure returns the sum as it is
+    weight_m, buoy_m, tension_m, drag_m, lub_m = (weight * inv_m, buoy * inv_m,
+                                                 tension * inv_m, drag_k * inv_m, lub * inv_m)
+    buoy_full = buoy_m * two_r * two_r * (three_r - two_r)  # the granule immersed, x >= 2R
+    drag_equator = drag_m * r * (two_r - r)  # the wetted cross-section past x = R
     sqrt = math.sqrt  # a closure variable: no module attribute look-up per evaluation
 
     def acc(y: float, v: float) -> float:
+        total = weight_m + lub_m * v / y if lub_m else weight_m  # lubrication: y = -gap
         x = origin + y
-        total = weight
-        if x > 0.0:
-            hc = x if x < two_r else two_r
-            total -= buoy * hc * hc * (three_r - hc)
-            if hc < two_r:
-                cos_a = 1.0 - hc * inv_r
-                sin_a = sqrt(1.0 - cos_a * cos_a)
-                st = sin_t * cos_a + cos_t * sin_a
-                total += tension * sin_a * (st if st >= 0.0 else -st)
-            ha = x if x < r else r
-            speed = v if v >= 0.0 else -v
-            total -= drag_k * ha * (two_r - ha) * (drag_a + drag_b * sqrt(speed)
-                                                   + 0.4 * speed) * v
-        if lub:
-            total += lub * v / y  # y = -gap
-        return total * inv_m
+        if not x > 0.0:
+            return total
+        speed = v if v >= 0.0 else -v
+        drag = (drag_a + drag_b * sqrt(speed) + 0.4 * speed) * v
+        if x < two_r:  # the cap's height hc = x: buoyancy and Eq 2 at the contact line
+            cos_a = 1.0 - x * inv_r
+            sin_a = sqrt(1.0 - cos_a * cos_a)
+            st = sin_t * cos_a + cos_t * sin_a
+            total += tension_m * sin_a * (st if st >= 0.0 else -st) \
+                - buoy_m * x * x * (three_r - x)
+            if x < r:  # the wetted height ha = x
+                return total - drag_m * x * (two_r - x) * drag
+        else:
+            total -= buoy_full
+        return total - drag_equator * drag
 
     return acc

@@ -24,7 +24,7 @@ from simulate.params import ImpactParams
 from simulate.phases import (EXITS, OUTCOMES, SEGMENTS, ImpactSetup, SegmentSpec, acceleration,
                              build_setup, exit_events, sticking_certain_at_touch)
 from simulate.results import STATUS_MESSAGES, PhaseSpan, SimulationResult
-from simulate.stepper import C3, C4, C5, SegmentRun, integrate_segment
+from simulate.stepper import C3, C4, C5, Event, SegmentRun, integrate_segment
 
 
 #: a step approaching the wall through the lubricating film closes at most this part of the gap
@@ -115,8 +115,10 @@ def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
     steps_left = num.max_steps
     rtol, max_time, atol_v = num.rtol, num.max_time_s, num.rtol * v_impact
     # what a segment needs (events, the fused acceleration, the step bound) is built once
-    # per impact: a segment restarted at a kink (turn, equator, immersed) reuses it
+    # per impact: a segment restarted at a kink (turn, equator, immersed) reuses it, and the
+    # two segments of an interval share the events that depend on the interval alone
     built: dict[str, tuple] = {}
+    shared: dict = {}
     while True:
         spec = SEGMENTS[name]
         if name == "bridge" and not setup.attraction_limit_m > 0.0:
@@ -132,11 +134,7 @@ def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
         parts = built.get(spec.name)
         if parts is None:
             # (the contact's events depend on its starting speed; it starts once per impact)
-            events = exit_events(setup, spec, abs(v))
-            escape = next((ev.func for ev in events if ev.name == "no_escape"), None)
-            parts = built[spec.name] = (setup.origin_m(spec), setup.length_scale_m(spec),
-                                        events, escape, acceleration(setup, spec),
-                                        _step_bound(setup, spec))
+            parts = built[spec.name] = _build(setup, spec, abs(v), shared)
         origin, scale, events, escape, acc, bound = parts
         y = x - origin
         if escape is not None and escape(y, v) < 0.0:
@@ -168,6 +166,28 @@ def _run_segments(setup: ImpactSetup) -> tuple[list[SegmentRecord], str, str]:
         name, t, x, v = nxt, run.t_end, origin + y_end, run.v_end
 
 
+#: a function of the local state (y, v)
+StateFunction = Callable[[float, float], float]
+
+
+def _build(setup: ImpactSetup, spec: SegmentSpec, speed: float, shared: dict) -> tuple[
+        float, float, list[Event], StateFunction | None, StateFunction, StateFunction | None]:
+    """What a segment needs: its origin and length scale (m), exit events, the no-escape
+    bound (None if it has none), the fused acceleration and the step bound.
+
+    ``speed``: the speed it starts with (m/s); ``shared``: the impact's events shared
+    between the segments of an interval (:func:`simulate.phases.exit_events`).
+    """
+    events = exit_events(setup, spec, speed, shared)
+    escape = None
+    for ev in events:
+        if ev.name == "no_escape":
+            escape = ev.func
+            break
+    return (setup.origin_m(spec), setup.length_scale_m(spec), events, escape,
+            acceleration(setup, spec), _step_bound(setup, spec))
+
+
 def free_flight(accel: float, t0: float, y: float, v: float, t_stop: float) -> SegmentRun:
     """The dry impact's flight from the release back to x = 0 in closed form.
 
@@ -192,8 +212,10 @@ def free_flight(accel: float, t0: float, y: float, v: float, t_stop: float) -> S
         run.tau_end, run.y_end, run.v_end, run.status = 0.0, y, v, "time_limit"
         return run
     if h > 0.0:
-        stages = tuple(v + c * h * accel for c in (C3, C4, C5, 1.0, 1.0))
-        run.steps.append((0.0, h, y, v, v, *stages, *(accel,) * 6))
+        v_end_step = v + h * accel  # the stages' velocities v + c_i h a, c = C3, C4, C5, 1, 1
+        run.steps.append((0.0, h, y, v, v, v + C3 * h * accel, v + C4 * h * accel,
+                          v + C5 * h * accel, v_end_step, v_end_step,
+                          accel, accel, accel, accel, accel, accel))
         run.nsteps = 1
     run.tau_end, run.y_end, run.v_end = h, y_end, v_end
     run.event, run.status = event, "event"
@@ -349,8 +371,9 @@ def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
         rupture_t = math.nan
     surface_t = t_events.get("surface", math.nan)
     ruptured = not stuck and not setup.dry
-    detail = f"{records[-1].run.event or records[-1].run.status} in {records[-1].spec.name}"
-    if not stuck:
+    if stuck:
+        detail = f"{last.event or last.status} in {records[-1].spec.name}"
+    else:
         detail = "the granule left the dry wall" if setup.dry else "the bridge ruptured"
     message = failure or f"{STATUS_MESSAGES[status]} ({detail})"
     return SimulationResult.from_fields(

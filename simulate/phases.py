@@ -344,7 +344,7 @@ def restitution_lower_bound(damping_alpha: float) -> float:
     return math.exp(-math.pi * beta / math.sqrt(1.0 - beta * beta))
 
 
-def _no_escape_event(setup: ImpactSetup, segment: SegmentSpec) -> Event:
+def _no_escape_event(setup: ImpactSetup, phase: str) -> Event:
     """Certain sticking (see the module docstring): whichever bound fires first.
 
     The event function is the smallest margin of the bounds that apply: the lubrication
@@ -353,18 +353,19 @@ def _no_escape_event(setup: ImpactSetup, segment: SegmentSpec) -> Event:
     exactly when its bound says the granule is stuck; the units differ, the sign is all
     that counts.
     """
-    bounds = [_lubrication_bound(setup, segment)]
     v_rise = setup.rise_speed_m_s
-    if v_rise is not None:
+    # the rise bound folded into the lubrication bound's function (one call per step)
+    bounds = [_lubrication_bound(setup, phase, v_rise)]
+    if bounds[0] is None and v_rise is not None:
         m = setup.mass_kg
-        bounds.append(lambda y, v: m * ((v if v >= 0.0 else -v) - v_rise))
-    if segment.phase == "penetration":
+        bounds[0] = lambda y, v: m * ((v if v >= 0.0 else -v) - v_rise)
+    if phase == "penetration":
         bounds.append(_barrier_bound(setup))
     active = [b for b in bounds if b is not None]
     if not active:
-        return Event("no_escape", lambda y, v: 1.0, -1)
+        return _new(Event, ("no_escape", lambda y, v: 1.0, -1, False, None, None, False, None))
     if len(active) == 1:
-        return Event("no_escape", active[0], -1)
+        return _new(Event, ("no_escape", active[0], -1, False, None, None, False, None))
     # the smallest margin, without builtin calls or a generator: this runs every step
     if len(active) == 2:
         first, second = active
@@ -373,7 +374,7 @@ def _no_escape_event(setup: ImpactSetup, segment: SegmentSpec) -> Event:
             a, b = first(y, v), second(y, v)
             return a if a < b else b
 
-        return Event("no_escape", smallest, -1)
+        return _new(Event, ("no_escape", smallest, -1, False, None, None, False, None))
     first, second, third = active
 
     def smallest3(y: float, v: float) -> float:
@@ -381,7 +382,7 @@ def _no_escape_event(setup: ImpactSetup, segment: SegmentSpec) -> Event:
         a = a if a < b else b
         return a if a < c else c
 
-    return Event("no_escape", smallest3, -1)
+    return _new(Event, ("no_escape", smallest3, -1, False, None, None, False, None))
 
 
 def _barrier_bound(setup: ImpactSetup) -> Callable[[float, float], float] | None:
@@ -486,7 +487,7 @@ def sticking_certain_at_touch(setup: ImpactSetup) -> str:
     p = setup.params
     v0, h_s, h_r = p.impact_velocity_m_s, setup.layer_m, setup.cutoff_m
     m, r = setup.mass_kg, setup.radius_m
-    if _lubrication_bound(setup, SEGMENTS["penetration_lubricated"]) is not None:
+    if _lubrication_bound(setup, "penetration") is not None:
         c = 6.0 * math.pi * p.liquid.viscosity_pa_s * r * r
         pull = (m * p.gravity_m_s2 + 2.0 * math.pi * r * p.liquid.surface_tension_n_m) * m / c
         if max(m * v0, h_s * pull) < c * math.log(h_s / h_r):
@@ -515,9 +516,13 @@ def barrier_margin_at_touch(setup: ImpactSetup) -> float:
     return 0.5 * setup.mass_kg * v0 * v0 + setup.mass_kg * g * h_s - u_wall
 
 
-def _lubrication_bound(setup: ImpactSetup,
-                       segment: SegmentSpec) -> Callable[[float, float], float] | None:
-    """The lubrication bound (< 0: stuck for certain), or None where it does not hold."""
+def _lubrication_bound(setup: ImpactSetup, phase: str, v_rise: float | None = None
+                       ) -> Callable[[float, float], float] | None:
+    """The lubrication bound (< 0: stuck for certain), or None where it does not hold.
+
+    With ``v_rise`` (:func:`rise_speed_bound`) the function is the smaller of the two
+    margins, the lubrication bound's and the rise bound's m (|v| - v_rise) (N s both).
+    """
     p = setup.params
     m, r, h_s, h_r = setup.mass_kg, setup.radius_m, setup.layer_m, setup.cutoff_m
     c = 6.0 * math.pi * p.liquid.viscosity_pa_s * r * r
@@ -528,7 +533,8 @@ def _lubrication_bound(setup: ImpactSetup,
         lift <= m or not setup.enabled("buoyancy"))
     if not usable:
         return None
-    if segment.phase == "penetration":
+    rise = -math.inf if v_rise is None else v_rise  # -inf: a rise margin of +inf
+    if phase == "penetration":
         loss = c * math.log(h_s / h_r)
         pull = (m * p.gravity_m_s2 + 2.0 * math.pi * r * p.liquid.surface_tension_n_m) * m / c
 
@@ -540,7 +546,9 @@ def _lubrication_bound(setup: ImpactSetup,
             mv = m * v
             creep = mv - 2.0 * bound
             certain = (mv if mv > bound else bound) - loss
-            return creep if creep > certain else certain
+            margin = creep if creep > certain else certain
+            risen = m * ((v if v >= 0.0 else -v) - rise)
+            return margin if margin < risen else risen
 
         return on_the_way_down
 
@@ -548,16 +556,24 @@ def _lubrication_bound(setup: ImpactSetup,
 
     def on_the_way_up(y: float, v: float) -> float:
         gap = -y if -y > h_r else h_r
-        return m * (v if v >= 0.0 else -v) - c * log(h_s / gap) if gap < h_s else 1.0
+        speed = v if v >= 0.0 else -v
+        margin = m * speed - c * log(h_s / gap) if gap < h_s else 1.0
+        risen = m * (speed - rise)
+        return margin if margin < risen else risen
 
     return on_the_way_up
 
 
-def exit_events(setup: ImpactSetup, segment: SegmentSpec, speed_m_s: float = math.inf) -> list[Event]:
+def exit_events(setup: ImpactSetup, segment: SegmentSpec, speed_m_s: float = math.inf,
+                shared: dict[tuple[str, str], Event | None] | None = None) -> list[Event]:
     """The segment's exit events as :class:`simulate.stepper.Event` in local coordinates.
 
     ``speed_m_s``, the speed the segment starts with, leaves out the contact's ``settled``
     event where the granule is certain to leave the wall (it would cost every step).
+
+    ``shared``, a dict kept for one impact, holds the events that depend only on the
+    segment's phase (all but ``surface`` and ``settled``): the lubricated and the
+    below-cut-off segment of an interval then build them once.
 
     ``smooth`` events (cut-off gap, wall contact, bridge attraction limit, rupture, the
     return to x = 0 of a dry impact) lie where the segment's own right-hand side is
@@ -565,103 +581,160 @@ def exit_events(setup: ImpactSetup, segment: SegmentSpec, speed_m_s: float = mat
     output. The others (film surface, end of contact, film closing over the top) are
     reached by re-taking the step up to them.
     """
-    h_s, h_r = setup.layer_m, setup.cutoff_m
-    v_rest = setup.rest_speed_m_s
-    ratio = setup.damping_n_s_m1_25 / setup.stiffness_n_m1_5
-    rule = setup.params.contact.end_rule
+    if shared is None:
+        shared = {}
+    phase = segment.phase
     events: list[Event] = []
     for name, _ in segment.exits:
-        if name == "cutoff":
-            direction = 1 if segment.phase == "penetration" else -1
-            events.append(Event(name, lambda y, v: y + h_r, direction, smooth=True,
-                                y_level=-h_r))
-        elif name == "wall_contact":
-            events.append(Event(name, lambda y, v: y, 1, smooth=True, y_level=0.0))
-        elif name == "release" and rule == "force_zero":
-            # F_c = -x_c^0.25 (k x_c^1.25 + c v): zero when k x_c^1.25 + c v = 0
-            # the contact force is smooth beyond that while the overlap is positive: the
-            # step that crosses it and still ends in contact is re-taken once, aimed just
-            # past it (not twice from below)
-            events.append(Event(name, lambda y, v: y * abs(y) ** 0.25 + ratio * v, -1,
-                                smooth_if=lambda y, v: y > 0.0, graze=True,
-                                slope=lambda y, v, dy, dv: 1.25 * abs(y) ** 0.25 * dy
-                                + ratio * dv))
-        elif name == "release":
-            events.append(Event(name, lambda y, v: y, -1, y_level=0.0, graze=True))
-        elif name == "surface":
-            # a kink of the film forces (they vanish above the film); none in the dry flight
-            smooth = not set(segment.forces) & {"buoyancy", "surface_tension", "drag"}
-            events.append(Event(name, lambda y, v: y + h_s, -1, smooth=smooth,
-                                y_level=-h_s))
-        elif name == "rest":
-            events.append(Event(name, lambda y, v: abs(v) - v_rest, -1))
-        elif name == "settled":
-            # at rest pressed on the wall: slow, and the overlap within twice the static one
-            # under gravity, (m g / k)^(2/3); at the turning point of a real bounce the overlap
-            # is far larger (micrometres against nanometres), and without gravity nothing holds
-            # a granule on the wall
-            weight = setup.mass_kg * setup.params.gravity_m_s2 if setup.enabled("gravity") else 0.0
-            two_static = 2.0 * (max(weight, 0.0) / setup.stiffness_n_m1_5) ** (2.0 / 3.0)
-            e_low = restitution_lower_bound(setup.damping_alpha) \
-                if setup.enabled("contact_damping") else 1.0
-            leaving = e_low * speed_m_s
-            if leaving * leaving > 100.0 * setup.params.gravity_m_s2 * two_static:
-                # a contact that returns at least this speed leaves the wall with a kinetic
-                # energy > 50 m g x the static overlap: it cannot settle there
-                continue
-
-            def settled(y: float, v: float, v_rest: float = v_rest, two_static: float = two_static) -> float:
-                # max(|v| - v_rest, y - two_static) without builtin calls: this runs every step
-                slow = (v if v >= 0.0 else -v) - v_rest
-                pressed = y - two_static
-                return slow if slow > pressed else pressed
-
-            events.append(Event(name, settled, -1))
-        elif name == "rupture":
-            s_rup = setup.rupture_height_m
-            events.append(Event(name, lambda y, v: y + s_rup, -1, smooth=True,
-                                y_level=-s_rup))
-        elif name == "immersed":
-            # the film closes over the granule's top (x = 2R): F_t's sqrt(2R - x) kink;
-            # the segment restarts there so that no step straddles it
-            direction = 1 if segment.phase == "penetration" else -1
-            top = 2.0 * setup.radius_m - setup.origin_m(segment)
-            if direction > 0 and top > 0.0:
-                continue  # going in, the wall (y = 0) comes first
-            events.append(Event(name, lambda y, v: y - top, direction, y_level=top))
-        elif name == "turn":
-            # Eq 2 against the motion has a kink where sin(Θ + α) changes sign, at
-            # x = R (1 + cos Θ): the segment restarts there so that no step straddles it
-            theta = setup.params.liquid.advancing_angle_rad if segment.phase == "penetration" \
-                else setup.params.liquid.receding_angle_rad
-            x_turn = setup.radius_m * (1.0 + math.cos(theta))
-            if not setup.enabled("surface_tension") \
-                    or not 0.0 < x_turn < min(2.0 * setup.radius_m, setup.layer_m):
-                continue  # (a film segment never goes deeper than the film)
-            direction = 1 if segment.phase == "penetration" else -1
-            turn = x_turn - setup.origin_m(segment)
-            events.append(Event(name, lambda y, v, turn=turn: y - turn, direction,
-                                y_level=turn))
-        elif name == "equator":
-            # the drag's wetted cross-section (Eq 4) stops growing at x = R: a kink that a
-            # step across it integrates with an error its estimate does not see (1.4e-6 of
-            # the work in a fast impact of a small granule); the segment restarts there
-            equator = setup.radius_m - setup.origin_m(segment)
-            if not setup.enabled("drag") or not setup.layer_m > setup.radius_m:
-                continue
-            direction = 1 if segment.phase == "penetration" else -1
-            events.append(Event(name, lambda y, v, equator=equator: y - equator, direction,
-                                y_level=equator))
-        elif name == "no_escape":
-            events.append(_no_escape_event(setup, segment))
-        elif name == "attraction_lost":
-            s_lim = setup.attraction_limit_m
-            events.append(Event(name, lambda y, v: y + s_lim, -1, smooth=True,
-                                y_level=-s_lim))
-        elif name == "apex":  # the upward motion ends (v: - -> +)
-            events.append(Event(name, lambda y, v: v, 1))
-        elif name == "reversal":  # the downward motion ends (v: + -> -)
-            events.append(Event(name, lambda y, v: v, -1))
-        else:  # pragma: no cover - the table above is closed
-            raise KeyError(name)
+        if name in _PER_SEGMENT:
+            event = _PER_SEGMENT[name](setup, segment, speed_m_s)
+        else:
+            key = (name, phase)
+            if key in shared:
+                event = shared[key]
+            else:
+                event = shared[key] = _PER_PHASE[name](setup, phase)
+        if event is not None:
+            events.append(event)
     return events
+
+
+#: the events are built as tuple.__new__(Event, (name, func, direction, smooth, smooth_if,
+#: y_level, graze, slope)), every field in order: a third of what Event(...)'s keyword
+#: binding costs (an impact builds ~20; tests/test_simulate/test_sim_stepper.py checks the
+#: order against Event's fields)
+_new = tuple.__new__
+
+
+def _direction(phase: str) -> int:
+    """+1 for a level crossed going into the film (penetration), -1 coming out."""
+    return 1 if phase == "penetration" else -1
+
+
+def _cutoff_event(setup: ImpactSetup, phase: str) -> Event:
+    h_r = setup.cutoff_m
+    return _new(Event, ("cutoff", lambda y, v: y + h_r, _direction(phase), True, None, -h_r, False,
+                        None))
+
+
+def _wall_contact_event(setup: ImpactSetup, phase: str) -> Event:
+    return _new(Event, ("wall_contact", lambda y, v: y, 1, True, None, 0.0, False, None))
+
+
+def _release_event(setup: ImpactSetup, phase: str) -> Event:
+    if setup.params.contact.end_rule != "force_zero":
+        return _new(Event, ("release", lambda y, v: y, -1, False, None, 0.0, True, None))
+    # F_c = -x_c^0.25 (k x_c^1.25 + c v): zero when k x_c^1.25 + c v = 0
+    # the contact force is smooth beyond that while the overlap is positive: the step that
+    # crosses it and still ends in contact is re-taken once, aimed just past it (not twice
+    # from below)
+    ratio = setup.damping_n_s_m1_25 / setup.stiffness_n_m1_5
+    return _new(Event, ("release", lambda y, v: y * abs(y) ** 0.25 + ratio * v, -1, False,
+                        lambda y, v: y > 0.0, None, True,
+                        lambda y, v, dy, dv: 1.25 * abs(y) ** 0.25 * dy + ratio * dv))
+
+
+def _surface_event(setup: ImpactSetup, segment: SegmentSpec, speed_m_s: float) -> Event:
+    # a kink of the film forces (they vanish above the film); none in the dry flight
+    h_s = setup.layer_m
+    smooth = not set(segment.forces) & {"buoyancy", "surface_tension", "drag"}
+    return _new(Event, ("surface", lambda y, v: y + h_s, -1, smooth, None, -h_s, False, None))
+
+
+def _rest_event(setup: ImpactSetup, phase: str) -> Event:
+    v_rest = setup.rest_speed_m_s
+    return _new(Event, ("rest", lambda y, v: (v if v >= 0.0 else -v) - v_rest, -1, False, None,
+                        None, False, None))
+
+
+def _settled_event(setup: ImpactSetup, segment: SegmentSpec, speed_m_s: float) -> Event | None:
+    # at rest pressed on the wall: slow, and the overlap within twice the static one under
+    # gravity, (m g / k)^(2/3); at the turning point of a real bounce the overlap is far
+    # larger (micrometres against nanometres), and without gravity nothing holds a granule
+    # on the wall
+    weight = setup.mass_kg * setup.params.gravity_m_s2 if setup.enabled("gravity") else 0.0
+    two_static = 2.0 * (max(weight, 0.0) / setup.stiffness_n_m1_5) ** (2.0 / 3.0)
+    e_low = restitution_lower_bound(setup.damping_alpha) \
+        if setup.enabled("contact_damping") else 1.0
+    leaving = e_low * speed_m_s
+    if leaving * leaving > 100.0 * setup.params.gravity_m_s2 * two_static:
+        # a contact that returns at least this speed leaves the wall with a kinetic energy
+        # > 50 m g x the static overlap: it cannot settle there
+        return None
+    v_rest = setup.rest_speed_m_s
+
+    def settled(y: float, v: float) -> float:
+        # max(|v| - v_rest, y - two_static) without builtin calls: this runs every step
+        slow = (v if v >= 0.0 else -v) - v_rest
+        pressed = y - two_static
+        return slow if slow > pressed else pressed
+
+    return _new(Event, ("settled", settled, -1, False, None, None, False, None))
+
+
+def _rupture_event(setup: ImpactSetup, phase: str) -> Event:
+    s_rup = setup.rupture_height_m
+    return _new(Event, ("rupture", lambda y, v: y + s_rup, -1, True, None, -s_rup, False, None))
+
+
+def _immersed_event(setup: ImpactSetup, phase: str) -> Event | None:
+    # the film closes over the granule's top (x = 2R): F_t's sqrt(2R - x) kink; the segment
+    # restarts there so that no step straddles it
+    direction = _direction(phase)
+    top = 2.0 * setup.radius_m - (0.0 if phase == "bridge" else setup.layer_m)
+    if direction > 0 and top > 0.0:
+        return None  # going in, the wall (y = 0) comes first
+    return _new(Event, ("immersed", lambda y, v: y - top, direction, False, None, top, False, None))
+
+
+def _turn_event(setup: ImpactSetup, phase: str) -> Event | None:
+    # Eq 2 against the motion has a kink where sin(Θ + α) changes sign, at
+    # x = R (1 + cos Θ): the segment restarts there so that no step straddles it
+    liquid = setup.params.liquid
+    theta = liquid.advancing_angle_rad if phase == "penetration" else liquid.receding_angle_rad
+    x_turn = setup.radius_m * (1.0 + math.cos(theta))
+    if not setup.enabled("surface_tension") \
+            or not 0.0 < x_turn < min(2.0 * setup.radius_m, setup.layer_m):
+        return None  # (a film segment never goes deeper than the film)
+    turn = x_turn - setup.layer_m
+    return _new(Event, ("turn", lambda y, v: y - turn, _direction(phase), False, None, turn, False,
+                        None))
+
+
+def _equator_event(setup: ImpactSetup, phase: str) -> Event | None:
+    # the drag's wetted cross-section (Eq 4) stops growing at x = R: a kink that a step
+    # across it integrates with an error its estimate does not see (1.4e-6 of the work in a
+    # fast impact of a small granule); the segment restarts there
+    if not setup.enabled("drag") or not setup.layer_m > setup.radius_m:
+        return None
+    equator = setup.radius_m - setup.layer_m
+    return _new(Event, ("equator", lambda y, v: y - equator, _direction(phase), False, None,
+                        equator, False, None))
+
+
+def _attraction_lost_event(setup: ImpactSetup, phase: str) -> Event:
+    s_lim = setup.attraction_limit_m
+    return _new(Event, ("attraction_lost", lambda y, v: y + s_lim, -1, True, None, -s_lim, False,
+                        None))
+
+
+def _apex_event(setup: ImpactSetup, phase: str) -> Event:
+    # the upward motion ends (v: - -> +)
+    return _new(Event, ("apex", lambda y, v: v, 1, False, None, None, False, None))
+
+
+def _reversal_event(setup: ImpactSetup, phase: str) -> Event:
+    # the downward motion ends (v: + -> -)
+    return _new(Event, ("reversal", lambda y, v: v, -1, False, None, None, False, None))
+
+
+#: exit event name -> its builder (setup, phase): the event depends on the phase alone
+_PER_PHASE: dict[str, Callable[[ImpactSetup, str], Event | None]] = {
+    "cutoff": _cutoff_event, "wall_contact": _wall_contact_event, "release": _release_event,
+    "rest": _rest_event, "rupture": _rupture_event, "immersed": _immersed_event,
+    "turn": _turn_event, "equator": _equator_event, "attraction_lost": _attraction_lost_event,
+    "apex": _apex_event, "reversal": _reversal_event,
+    "no_escape": _no_escape_event}
+#: ... and those that depend on the segment's forces or its starting speed
+_PER_SEGMENT: dict[str, Callable[[ImpactSetup, SegmentSpec, float], Event | None]] = {
+    "surface": _surface_event, "settled": _settled_event}

@@ -5,9 +5,11 @@ per-call overhead dominates there; this stepper works on plain floats (about 10x
 per step) and is otherwise the same method: the tableau, the embedded error estimate and
 the quartic dense output of scipy's ``RK45`` (Dormand & Prince 1980; Shampine 1986), error
 control in the weighted RMS norm with ``atol + rtol |y|`` per component, the starting step
-of Hairer, Nørsett & Wanner, and events located on the dense output by the Illinois method.
-Terminal events only: a segment ends at the first event, and the driver
-(:mod:`simulate.integrate`) starts the next one.
+of Hairer, Nørsett & Wanner, and events located on the dense output (Newton's method for
+position events and events with a slope, the Illinois method for the others). Terminal
+events only: a segment ends at the first event, and the driver (:mod:`simulate.integrate`)
+starts the next one. Position events cost one comparison a step however many there are
+(the window of the nearest levels around y); the others one call each.
 """
 
 from __future__ import annotations
@@ -29,6 +31,9 @@ A61, A62, A63, A64, A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 
 B1, B3, B4, B5, B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
 E1, E3, E4, E5, E6, E7 = (-71 / 57600, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525,
                           1 / 40)
+#: the non-zero coefficients above in one tuple, unpacked into locals by the step loop
+_TABLEAU = (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65,
+            B1, B3, B4, B5, B6, E1, E3, E4, E5, E6, E7)
 #: dense-output matrix P (rows: stages 1..7 without the zero stage-2 row; columns: σ^1..σ^4)
 P = (
     (1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432),
@@ -47,6 +52,8 @@ SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 _ROOT_FLOOR = 1e-4**0.2
 #: a step re-taken up to an event with ``smooth_if`` aims this fraction beyond it
 RETAKE_OVERSHOOT = 1e-3
+#: ... located to this tolerance in σ for that aim
+_AIM_TOL = 1e-6
 
 Acceleration = Callable[[float, float], float]
 #: dense-output coefficients of one step and component (σ^1..σ^4)
@@ -212,106 +219,136 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
     Returns
     -------
     SegmentRun
+        ``status`` says how it ended: ``"event"`` (``event`` names it), ``"time_limit"``
+        (t_stop reached), ``"step_limit"`` (``max_steps`` steps tried) or ``"failed"``
+        (the step size fell below what the clock resolves, or the right-hand side is not
+        finite at the start).
     """
     run = SegmentRun(t_origin=t0)
     t, y, v = 0.0, y0, v0  # t: time since the segment's start
     t_stop -= t0
     a1 = acc(y, v)
     run.nfev = 1
-    g_old = [ev.func(y, v) for ev in events]
+    # Position events (``y_level``) are tested on y alone: a step crosses none of them
+    # while y stays strictly inside the window (lo, hi) of the nearest levels at or
+    # below and at or above its start (:func:`_level_window`), one comparison per step
+    # however many there are; only a step that leaves the window tests them one by one
+    # (:func:`_level_crossed`). The others are tested through their function, their values
+    # at the step start kept in g_old (in the order of ``events``; the position events'
+    # entries are filled in, as y - level, when a step crosses an event).
+    levels: list[tuple[int, float, int]] = []
+    others: list[tuple[int, Callable[[float, float], float], int]] = []
+    g_old: list[float] = []
+    grazing = False
+    for i, ev in enumerate(events):
+        if ev.y_level is None:
+            others.append((i, ev.func, ev.direction))
+            g_old.append(ev.func(y0, v0))
+        else:
+            levels.append((i, ev.y_level, ev.direction))
+            g_old.append(0.0)
+        if ev.graze:
+            grazing = True
+    lo, hi = _level_window(levels, y0)
     if estimate_first_step:
         first_step = _initial_step(acc, y, v, a1, rtol, atol_y, atol_v, first_step)
         run.nfev += 1
-    h = min(first_step, t_stop)
+    h = first_step
     rejected_last = False
     h_prev, root_prev = 0.0, _ROOT_FLOOR  # root_prev: err_prev^0.2 of the last accepted step
-    # the hot loop: counters and the per-step bookkeeping in locals, and no builtin calls
-    # on the way of a step that crosses no event (they cost as much as the arithmetic)
-    nsteps = nrejected = 0
+    # the hot loop: the tableau, counters and the per-step bookkeeping in locals, and no
+    # builtin calls on the way of a step that crosses no event (they cost as much as the
+    # arithmetic)
+    (a21, a31, a32, a41, a42, a43, a51, a52, a53, a54, a61, a62, a63, a64, a65,
+     b1, b3, b4, b5, b6, e1, e3, e4, e5, e6, e7) = _TABLEAU
+    tries_left = max_steps
     store = run.steps.append
-    funcs = [ev.func for ev in events]
-    directions = [ev.direction for ev in events]
-    n_events = len(events)
-    grazing = any(ev.graze for ev in events)
-    sqrt, isfinite = math.sqrt, math.isfinite
+    isfinite = math.isfinite
+    ay = y if y >= 0.0 else -y  # |y| and |v| at the step start (the error's scale)
+    av = v if v >= 0.0 else -v
     while True:
-        if nsteps + nrejected >= max_steps:
+        if tries_left <= 0:
             run.status = "step_limit"
             break
-        if t >= t_stop:
+        left = t_stop - t
+        if left <= 0.0:  # (t >= t_stop: a difference of floats is 0 only when they are equal)
             run.status = "time_limit"
             break
         if h < 1e-14 * t or h < 1e-300:  # the clock would no longer advance
             run.status = "failed"
             break
-        if h > t_stop - t:
-            h = t_stop - t
+        if h > left:
+            h = left
         if step_bound is not None:
             bound = step_bound(y, v)
             if bound < h:
                 h = bound
+        tries_left -= 1
         # one Dormand-Prince step (_dp_step, inlined: the call and its tuple cost ~10 %)
-        v2 = v + h * A21 * a1
-        k2v = acc(y + h * A21 * v, v2)
-        v3 = v + h * (A31 * a1 + A32 * k2v)
-        k3v = acc(y + h * (A31 * v + A32 * v2), v3)
-        v4 = v + h * (A41 * a1 + A42 * k2v + A43 * k3v)
-        k4v = acc(y + h * (A41 * v + A42 * v2 + A43 * v3), v4)
-        v5 = v + h * (A51 * a1 + A52 * k2v + A53 * k3v + A54 * k4v)
-        k5v = acc(y + h * (A51 * v + A52 * v2 + A53 * v3 + A54 * v4), v5)
-        v6 = v + h * (A61 * a1 + A62 * k2v + A63 * k3v + A64 * k4v + A65 * k5v)
-        k6v = acc(y + h * (A61 * v + A62 * v2 + A63 * v3 + A64 * v4 + A65 * v5), v6)
-        y_new = y + h * (B1 * v + B3 * v3 + B4 * v4 + B5 * v5 + B6 * v6)
-        v_new = v + h * (B1 * a1 + B3 * k3v + B4 * k4v + B5 * k5v + B6 * k6v)
+        v2 = v + h * a21 * a1
+        k2v = acc(y + h * a21 * v, v2)
+        v3 = v + h * (a31 * a1 + a32 * k2v)
+        k3v = acc(y + h * (a31 * v + a32 * v2), v3)
+        v4 = v + h * (a41 * a1 + a42 * k2v + a43 * k3v)
+        k4v = acc(y + h * (a41 * v + a42 * v2 + a43 * v3), v4)
+        v5 = v + h * (a51 * a1 + a52 * k2v + a53 * k3v + a54 * k4v)
+        k5v = acc(y + h * (a51 * v + a52 * v2 + a53 * v3 + a54 * v4), v5)
+        v6 = v + h * (a61 * a1 + a62 * k2v + a63 * k3v + a64 * k4v + a65 * k5v)
+        k6v = acc(y + h * (a61 * v + a62 * v2 + a63 * v3 + a64 * v4 + a65 * v5), v6)
+        y_new = y + h * (b1 * v + b3 * v3 + b4 * v4 + b5 * v5 + b6 * v6)
+        v_new = v + h * (b1 * a1 + b3 * k3v + b4 * k4v + b5 * k5v + b6 * k6v)
         a7 = acc(y_new, v_new)
-        err_y = h * (E1 * v + E3 * v3 + E4 * v4 + E5 * v5 + E6 * v6 + E7 * v_new)
-        err_v = h * (E1 * a1 + E3 * k3v + E4 * k4v + E5 * k5v + E6 * k6v + E7 * a7)
-        ay = y if y >= 0.0 else -y
         ay_new = y_new if y_new >= 0.0 else -y_new
-        av = v if v >= 0.0 else -v
         av_new = v_new if v_new >= 0.0 else -v_new
-        sc_y = atol_y + rtol * (ay if ay >= ay_new else ay_new)
-        sc_v = atol_v + rtol * (av if av >= av_new else av_new)
-        e_y, e_v = err_y / sc_y, err_v / sc_v
-        err = sqrt(0.5 * (e_y * e_y + e_v * e_v))
-        # too large, or not finite: a non-finite a7 makes err_v (E7 a7) and err NaN or
+        e_y = h * (e1 * v + e3 * v3 + e4 * v4 + e5 * v5 + e6 * v6 + e7 * v_new) / (
+            atol_y + rtol * (ay if ay >= ay_new else ay_new))
+        e_v = h * (e1 * a1 + e3 * k3v + e4 * k4v + e5 * k5v + e6 * k6v + e7 * a7) / (
+            atol_v + rtol * (av if av >= av_new else av_new))
+        err2 = 0.5 * (e_y * e_y + e_v * e_v)  # the squared RMS norm: no square root
+        # too large, or not finite: a non-finite a7 makes e_v (E7 a7) and err2 NaN or
         # infinite, and NaN fails <=
-        if not err <= 1.0:
-            nrejected += 1
-            if isfinite(err) and isfinite(a7):
-                h *= max(MIN_FACTOR, SAFETY * err**-0.2)
+        if not err2 <= 1.0:
+            if isfinite(err2) and isfinite(a7):
+                factor = SAFETY * err2**-0.1
+                h *= factor if factor > MIN_FACTOR else MIN_FACTOR
             else:
                 h *= MIN_FACTOR
             rejected_last = True
             continue
-        nsteps += 1
         # an event crossed in this step? (the test of _crossed, inlined)
         crossed = False
-        for i in range(n_events):
-            g_new = funcs[i](y_new, v_new)
-            g0 = g_old[i]
-            direction = directions[i]
-            if (g0 > 0.0 >= g_new if direction < 0 else
-                    (g0 < 0.0 <= g_new if direction > 0 else g0 * g_new <= 0.0 and g0 != 0.0)):
-                crossed = True
-                break
-            g_old[i] = g_new
+        if not lo < y_new < hi:
+            crossed = _level_crossed(levels, y, y_new)
+            if not crossed:
+                lo, hi = _level_window(levels, y_new)
+        if not crossed:
+            for i, func, direction in others:
+                g_new = func(y_new, v_new)
+                g0 = g_old[i]
+                if (g0 > 0.0 >= g_new if direction < 0 else
+                        (g0 < 0.0 <= g_new if direction > 0 else
+                         g0 * g_new <= 0.0 and g0 != 0.0)):
+                    crossed = True
+                    break
+                g_old[i] = g_new
         if crossed or (grazing and v < 0.0 < v_new):
+            for i, level, _ in levels:
+                g_old[i] = y - level
             ky = (v, v3, v4, v5, v6, v_new)
             kv = (a1, k3v, k4v, k5v, k6v, a7)
             hit = _first_event(events, g_old, y, v, h, ky, kv, y_new, v_new)
             if hit is not None:
-                run.nfev += 6 * (nsteps + nrejected)
-                run.nsteps, run.nrejected = nsteps, nrejected
+                _count(run, max_steps - tries_left, len(run.steps) + 1)
                 return _end_at_event(run, acc, events, hit, t, y, v, a1, h, ky, kv, y_new,
                                      v_new)
         store((t, h, y, v, v, v3, v4, v5, v6, v_new, a1, k3v, k4v, k5v, k6v, a7))
         # step control: the standard factor, and Gustafsson's predictive one (as in Hairer's
         # RADAU5), whichever is smaller; the latter follows a step size that keeps
         # shrinking (the 1/gap lubrication approach) instead of growing into rejections
-        # (one power per step: (err_prev / err)^0.2 = err_prev^0.2 err^-0.2)
-        err_c = err if err > 1e-10 else 1e-10
-        inv_root = err_c**-0.2
+        # (one power per step: (err_prev / err)^0.2 = err_prev^0.2 err^-0.2, err^-0.2 =
+        # err2^-0.1; err floored at 1e-10)
+        err2_c = err2 if err2 > 1e-20 else 1e-20
+        inv_root = err2_c**-0.1
         standard = SAFETY * inv_root
         factor = standard if standard < MAX_FACTOR else MAX_FACTOR
         if h_prev > 0.0:
@@ -320,17 +357,48 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
                 factor = predictive
         if factor < MIN_FACTOR:
             factor = MIN_FACTOR
-        h_prev, root_prev = h, (1.0 / inv_root if err_c > 1e-4 else _ROOT_FLOOR)
+        h_prev, root_prev = h, (1.0 / inv_root if err2_c > 1e-8 else _ROOT_FLOOR)
         if rejected_last:
             if factor > 1.0:
                 factor = 1.0
             rejected_last = False
-        t, y, v, a1 = t + h, y_new, v_new, a7
+        t, y, v, a1, ay, av = t + h, y_new, v_new, a7, ay_new, av_new
         h *= factor
-    run.nfev += 6 * (nsteps + nrejected)
-    run.nsteps, run.nrejected = nsteps, nrejected
+    _count(run, max_steps - tries_left, len(run.steps))
     run.tau_end, run.y_end, run.v_end = t, y, v
     return run
+
+
+def _level_window(levels: Sequence[tuple[int, float, int]], y: float) -> tuple[float, float]:
+    """The nearest position-event levels at or below and at or above y (-inf, inf: none).
+
+    A step from y to y_new with lo < y_new < hi crosses none of them: a crossing needs a
+    level between y and y_new other than y itself, and there is none strictly between lo
+    and hi (a level equal to y is lo or hi: the step away from it, which cannot cross it,
+    stays inside, and the window is then still the right one at y_new).
+    """
+    lo, hi = -math.inf, math.inf
+    for _, level, _ in levels:
+        if lo < level <= y:
+            lo = level
+        if y <= level < hi:
+            hi = level
+    return lo, hi
+
+
+def _level_crossed(levels: Sequence[tuple[int, float, int]], y: float, y_new: float) -> bool:
+    """Whether a step from y to y_new crosses a position event (g = y - level, in its
+    direction; the test of :func:`_crossed`)."""
+    for _, level, direction in levels:
+        if _crossed(y - level, y_new - level, direction):
+            return True
+    return False
+
+
+def _count(run: SegmentRun, tried: int, accepted: int) -> None:
+    """The run's statistics from the steps tried and accepted (6 evaluations a step)."""
+    run.nfev += 6 * tried
+    run.nsteps, run.nrejected = accepted, tried - accepted
 
 
 def _end_at_event(run: SegmentRun, acc: Acceleration, events: Sequence[Event],
@@ -461,21 +529,23 @@ def _crossed(g0: float, g1: float, direction: int) -> bool:
 
 
 def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic,
-            upper: float = 1.0) -> float:
+            upper: float = 1.0, tol: float = 1e-15) -> float:
     """σ in [0, ``upper``] of the event's zero on the step's dense output (``upper`` <= 1: the
     bracket's end, where the event has crossed).
 
     Illinois (modified regula falsi) on the bracket [0, 1]: superlinear, never leaves the
     bracket, and without the per-call overhead of scipy's brentq (events are located
-    several times per impact). Stops when the bracket or the step in σ is below 1e-14.
-    ``qy``, ``qv``: the step's dense-output coefficients (:func:`_dense_coefficients`).
+    several times per impact). Stops when the bracket is below 10 ``tol`` or the step in σ
+    below ``tol`` (1e-15 by default: to rounding; a σ that only aims a re-taken step past the
+    event needs less). ``qy``, ``qv``: the step's dense-output coefficients
+    (:func:`_dense_coefficients`).
     """
     if ev.y_level is not None:
-        sigma = locate_level(ev.y_level, y, h, qy, upper)
+        sigma = locate_level(ev.y_level, y, h, qy, upper, tol)
         if sigma is not None:
             return sigma
     if ev.slope is not None:
-        sigma = _locate_newton(ev, y, v, h, qy, qv, upper)
+        sigma = _locate_newton(ev, y, v, h, qy, qv, upper, tol)
         if sigma is not None:
             return sigma
     func = ev.func
@@ -501,68 +571,74 @@ def _locate(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic,
             ga *= 0.5  # Illinois: pull the retained end point
         step = abs(c - b)
         b, gb = c, gc
-        if abs(b - a) < 1e-14 or step < 1e-15:
+        if abs(b - a) < 10.0 * tol or step < tol:
             break
     return b
 
 
 def _locate_newton(ev: Event, y: float, v: float, h: float, qy: Quartic, qv: Quartic,
-                   upper: float) -> float | None:
+                   upper: float, tol: float = 1e-15) -> float | None:
     """σ in [0, ``upper``] of the event's zero by Newton's method with its ``slope``, from the
     secant of the bracket's ends; None if an iterate leaves the bracket or 8 do not converge
-    to 1e-15 in σ (the caller falls back to the regula falsi)."""
+    to ``tol`` in σ (the caller falls back to the regula falsi)."""
     func, slope = ev.func, ev.slope
+    # the dense output's polynomials in σ, their coefficients scaled once:
+    # y(σ) = y + σ (c1 + σ (c2 + σ (c3 + σ c4))), dy/dσ = h (q1 + σ (d2 + σ (d3 + σ d4)))
     y1, y2, y3, y4 = qy
     v1, v2, v3, v4 = qv
+    cy1, cy2, cy3, cy4 = h * y1, h * y2, h * y3, h * y4
+    cv1, cv2, cv3, cv4 = h * v1, h * v2, h * v3, h * v4
+    dy2, dy3, dy4 = 2.0 * y2, 3.0 * y3, 4.0 * y4
+    dv2, dv3, dv4 = 2.0 * v2, 3.0 * v3, 4.0 * v4
     g0 = func(y, v)
-    yu = y + h * upper * (y1 + upper * (y2 + upper * (y3 + upper * y4)))
-    vu = v + h * upper * (v1 + upper * (v2 + upper * (v3 + upper * v4)))
-    gu = func(yu, vu)
+    gu = func(y + upper * (cy1 + upper * (cy2 + upper * (cy3 + upper * cy4))),
+              v + upper * (cv1 + upper * (cv2 + upper * (cv3 + upper * cv4))))
     if g0 == gu or g0 * gu > 0.0:
         return None
     s = upper * g0 / (g0 - gu)
     # Newton's iteration inlined as in locate_level (no call per iterate: it runs at the end
     # of every segment)
     for _ in range(8):
-        ys = y + h * s * (y1 + s * (y2 + s * (y3 + s * y4)))
-        vs = v + h * s * (v1 + s * (v2 + s * (v3 + s * v4)))
-        dys = y1 + s * (2.0 * y2 + s * (3.0 * y3 + s * 4.0 * y4))  # dy/dσ / h
-        dvs = v1 + s * (2.0 * v2 + s * (3.0 * v3 + s * 4.0 * v4))
-        dg = h * slope(ys, vs, dys, dvs)
+        ys = y + s * (cy1 + s * (cy2 + s * (cy3 + s * cy4)))
+        vs = v + s * (cv1 + s * (cv2 + s * (cv3 + s * cv4)))
+        dg = h * slope(ys, vs, y1 + s * (dy2 + s * (dy3 + s * dy4)),
+                       v1 + s * (dv2 + s * (dv3 + s * dv4)))
         if dg == 0.0:
             return None
         step = func(ys, vs) / dg
         s -= step
         if not 0.0 <= s <= upper:
             return None
-        if -1e-15 < step < 1e-15:
+        if -tol < step < tol:
             return s
     return None
 
 
-def locate_level(level: float, y: float, h: float, qy: Quartic, upper: float = 1.0) -> float | None:
+def locate_level(level: float, y: float, h: float, qy: Quartic, upper: float = 1.0,
+                 tol: float = 1e-15) -> float | None:
     """σ in [0, ``upper``] where the dense output of y reaches ``level``, by Newton's method.
 
     Starts from the linear interpolation between the bracket's ends (the bracket [0, upper]
     holds the root), converges in 3-4 iterations; None if an iterate leaves the bracket or
-    8 do not converge to 1e-15 (the caller falls back to the regula falsi).
+    8 do not converge to ``tol`` (the caller falls back to the regula falsi).
     """
-    y1, y2, y3, y4 = qy
+    # y(σ) - level = p0 + σ (c1 + σ (c2 + σ (c3 + σ c4))), its derivative with d2..d4
+    c1, c2, c3, c4 = h * qy[0], h * qy[1], h * qy[2], h * qy[3]
+    d2, d3, d4 = 2.0 * c2, 3.0 * c3, 4.0 * c4
     p0 = y - level
-    p1 = p0 + h * upper * (y1 + upper * (y2 + upper * (y3 + upper * y4)))
+    p1 = p0 + upper * (c1 + upper * (c2 + upper * (c3 + upper * c4)))
     if p0 == p1:
         return None
     s = upper * p0 / (p0 - p1)
     for _ in range(8):
-        p = p0 + h * s * (y1 + s * (y2 + s * (y3 + s * y4)))
-        dp = h * (y1 + s * (2.0 * y2 + s * (3.0 * y3 + s * 4.0 * y4)))
+        dp = c1 + s * (d2 + s * (d3 + s * d4))
         if dp == 0.0:
             return None
-        step = p / dp
+        step = (p0 + s * (c1 + s * (c2 + s * (c3 + s * c4)))) / dp
         s -= step
         if not 0.0 <= s <= upper:
             return None
-        if -1e-15 < step < 1e-15:
+        if -tol < step < tol:
             return s
     return None
 
@@ -609,7 +685,11 @@ def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float
         if qy is None and (crossed or grazable):
             qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
         if crossed:
-            sigma = 1.0 if g_new == 0.0 else _locate(ev, y, v, h, qy, qv)
+            # where σ only aims a step re-taken 0.1 % past the event (smooth_if), 1e-6 in σ
+            # is ample (Newton's error after that step is ~1e-12)
+            tol = _AIM_TOL if not ev.smooth and ev.smooth_if is not None \
+                and ev.smooth_if(y_new, v_new) else 1e-15
+            sigma = 1.0 if g_new == 0.0 else _locate(ev, y, v, h, qy, qv, tol=tol)
             far = (1.0, g_new)
         elif grazable:
             # A level grazed by a step that reverses the motion (a rebound's apex just past

@@ -12,6 +12,7 @@ import pytest
 
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
+from simulate.phases import SEGMENTS, build_setup, exit_events
 from simulate.stepper import Event, integrate_segment
 
 OMEGA, AMPLITUDE, LEVEL = 2.0 * math.pi * 1e3, 1e-3, 0.6e-3
@@ -53,3 +54,21 @@ def test_release_step_is_retaken_once_and_no_contact_step_is_rejected() -> None:
         assert run.nrejected == 0, rtol
         # the force-zero end is still where it belongs (T1b with gravity, anchors 7)
         assert r.e_n == pytest.approx(0.73819, abs=1e-4)
+
+
+def test_events_built_field_by_field_match_their_fields() -> None:
+    # simulate.phases builds its events as tuple.__new__(Event, (...)) with every field in
+    # order (cheaper than Event(...)'s keyword binding): that order is Event's
+    assert Event._fields == ("name", "func", "direction", "smooth", "smooth_if", "y_level",
+                             "graze", "slope")
+    setup = build_setup(ImpactParams.paper_default().replace(layer_thickness_m=1e-3))
+    for spec in SEGMENTS.values():
+        if spec.name.startswith("dry"):
+            continue
+        for ev in exit_events(setup, spec, 2.0):
+            assert isinstance(ev, Event) and ev.name in dict(spec.exits)
+            assert ev.direction in (-1, 1) and isinstance(ev.smooth, bool)
+            assert isinstance(ev.graze, bool) and callable(ev.func)
+            assert ev.y_level is None or isinstance(ev.y_level, float)
+            if ev.y_level is not None and math.isfinite(ev.y_level):  # func is y - level
+                assert ev.func(ev.y_level + 1e-6, 0.3) > 0.0 > ev.func(ev.y_level - 1e-6, 0.3)
