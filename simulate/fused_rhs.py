@@ -10,6 +10,7 @@ agree with the sum of the per-force functions to rounding on every segment.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -22,7 +23,7 @@ Acceleration = Callable[[float, float], float]
 
 def fused_acceleration(setup: ImpactSetup, segment: SegmentSpec) -> Acceleration:
     """a(y, v) of the segment in one closure (m/s^2); y is the segment's local position."""
-    active = setup.active_forces.intersection(segment.forces)  # (as setup.enabled, at once)
+    active = _active(setup.active_forces, segment.forces)  # (as setup.enabled, at once)
     m, g = setup.mass_kg, setup.params.gravity_m_s2
     inv_m = 1.0 / m
     weight = m * g if "gravity" in active else 0.0
@@ -31,6 +32,12 @@ def fused_acceleration(setup: ImpactSetup, segment: SegmentSpec) -> Acceleration
     if segment.phase == "bridge":
         return _bridge(setup, active, weight, inv_m)
     return _film(setup, segment, active, weight, inv_m)
+
+
+@functools.lru_cache(maxsize=256)
+def _active(enabled: frozenset[str], forces: tuple[str, ...]) -> frozenset[str]:
+    """The forces of a segment that the parameters switch on (a few distinct pairs)."""
+    return enabled.intersection(forces)
 
 
 def _contact(setup: ImpactSetup, segment: SegmentSpec, active: frozenset[str], weight: float,

@@ -197,6 +197,17 @@ class ImpactSetup:
         """:func:`rise_speed_bound`, derived once per impact."""
         return rise_speed_bound(self)
 
+    @functools.cached_property
+    def lubrication_bound_holds(self) -> bool:
+        """Whether the no-escape event's lubrication bound applies (:func:`_lubrication_bound`):
+        lubrication above the cut-off, and the buoyancy of the part that can be immersed, at
+        most V_cap(h_s), never above the weight (always for ρ_p >= ρ_l) or switched off, so
+        that the other forces only take energy on the way up. Derived once per impact."""
+        lift = self.params.liquid.density_kg_m3 * F.immersed_cap_volume(self.layer_m,
+                                                                         self.radius_m)
+        return self.enabled("lubrication") and self.layer_m > self.cutoff_m and (
+            lift <= self.mass_kg or not self.enabled("buoyancy"))
+
     def first_segment(self) -> str:
         """Name of the segment the impact starts in (t = 0, x = 0)."""
         if self.dry:
@@ -487,7 +498,7 @@ def sticking_certain_at_touch(setup: ImpactSetup) -> str:
     p = setup.params
     v0, h_s, h_r = p.impact_velocity_m_s, setup.layer_m, setup.cutoff_m
     m, r = setup.mass_kg, setup.radius_m
-    if _lubrication_bound(setup, "penetration") is not None:
+    if setup.lubrication_bound_holds:  # (:func:`_lubrication_bound`)
         c = 6.0 * math.pi * p.liquid.viscosity_pa_s * r * r
         pull = (m * p.gravity_m_s2 + 2.0 * math.pi * r * p.liquid.surface_tension_n_m) * m / c
         if max(m * v0, h_s * pull) < c * math.log(h_s / h_r):
@@ -523,16 +534,11 @@ def _lubrication_bound(setup: ImpactSetup, phase: str, v_rise: float | None = No
     With ``v_rise`` (:func:`rise_speed_bound`) the function is the smaller of the two
     margins, the lubrication bound's and the rise bound's m (|v| - v_rise) (N s both).
     """
+    if not setup.lubrication_bound_holds:
+        return None
     p = setup.params
     m, r, h_s, h_r = setup.mass_kg, setup.radius_m, setup.layer_m, setup.cutoff_m
     c = 6.0 * math.pi * p.liquid.viscosity_pa_s * r * r
-    # the other forces only take energy on the way up when the buoyancy of the part that
-    # can be immersed, at most V_cap(h_s), never exceeds the weight (always for ρ_p >= ρ_l)
-    lift = p.liquid.density_kg_m3 * F.immersed_cap_volume(h_s, r)
-    usable = setup.enabled("lubrication") and h_s > h_r and (
-        lift <= m or not setup.enabled("buoyancy"))
-    if not usable:
-        return None
     rise = -math.inf if v_rise is None else v_rise  # -inf: a rise margin of +inf
     if phase == "penetration":
         loss = c * math.log(h_s / h_r)

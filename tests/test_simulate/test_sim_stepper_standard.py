@@ -50,7 +50,7 @@ C = [ZERO, *map(_exact, (S.C2, S.C3, S.C4, S.C5)), Fraction(1), Fraction(1)]
 E = [_exact(S.E1), ZERO, *map(_exact, (S.E3, S.E4, S.E5, S.E6, S.E7))]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _trees(order: int) -> tuple[tuple, ...]:
     """The rooted trees with ``order`` nodes, each a sorted tuple of its subtrees."""
     if order == 1:
@@ -246,8 +246,8 @@ def test_dense_output_is_fourth_order(name: str) -> None:
 # the step limit, the step bound and the time limit
 
 def _oscillate(**kwargs: object) -> SegmentRun:
-    options = dict(events=[], t_stop=100.0, rtol=1e-8, atol_y=1e-10, atol_v=1e-10,
-                   first_step=1e-3, max_steps=100000)
+    options = {"events": [], "t_stop": 100.0, "rtol": 1e-8, "atol_y": 1e-10, "atol_v": 1e-10,
+               "first_step": 1e-3, "max_steps": 100000}
     options.update(kwargs)
     return integrate_segment(lambda y, v: -y, 0.0, 1.0, 0.0, **options)  # type: ignore[arg-type]
 
@@ -299,8 +299,8 @@ settings.register_profile("stepper_standard", max_examples=25, deadline=None,
 
 #: y'' = -k y - c v - ε y³ + f: an oscillator, damped (ζ = c / (2 sqrt k) <= 0.35: it
 #: turns within its first half period), hardened (ε >= 0: bounded, no blow-up), pushed
-PROBLEM = dict(k=st.floats(0.5, 4.0), c=st.floats(0.0, 0.7), eps=st.floats(0.0, 1.0),
-               f=st.floats(-1.0, 1.0), y0=st.floats(-1.0, 1.0), v0=st.floats(-1.0, 1.0))
+PROBLEM = {"k": st.floats(0.5, 4.0), "c": st.floats(0.0, 0.7), "eps": st.floats(0.0, 1.0),
+           "f": st.floats(-1.0, 1.0), "y0": st.floats(-1.0, 1.0), "v0": st.floats(-1.0, 1.0)}
 RTOL, ATOL = 1e-8, 1e-10
 
 
