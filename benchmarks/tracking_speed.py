@@ -94,6 +94,22 @@ def _loop_fps(frames: np.ndarray, fps: float) -> tuple[int, int]:
     return round(extra / statistics.median(differences)), extra
 
 
+def plot(table: pd.DataFrame) -> None:
+    """benchmarks/results/tracking_speed.png: the ratios of ``table`` (the results CSV) by reader
+    and run, with the target."""
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for run, group in table.groupby("run"):
+        short = {NO_AHEAD: "all, no ahead"}.get(run, run.split(" ")[0])
+        ax.bar([f"{r}\n{short}" for r in group["reader"]], group["track/decode"], label=run)
+    ax.set_yscale("log")
+    ax.axhline(1.3, color="k", lw=0.8, ls="--", label="target 1.3 (AVI, every frame)")
+    ax.set_ylabel("tracking time / decode time")
+    ax.legend(fontsize=7)
+    ax.tick_params(axis="x", labelsize=7)
+    fig.tight_layout()
+    fig.savefig(RESULTS / "tracking_speed.png", dpi=120)
+
+
 def main() -> None:
     stuck, _ = rendered("stuck", 0)  # 150 frames, every one with the granule in view
     rows = []
@@ -155,17 +171,7 @@ def main() -> None:
         "The machine is shared (2 cores, several jobs): absolute times scatter, the ratios less.",
     ]
     (RESULTS / "tracking_speed.md").write_text("\n".join(text) + "\n")
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    for run, group in table.groupby("run"):
-        short = {NO_AHEAD: "all, no ahead"}.get(run, run.split(" ")[0])
-        ax.bar([f"{r}\n{short}" for r in group["reader"]], group["track/decode"], label=run)
-    ax.set_yscale("log")
-    ax.axhline(1.5, color="k", lw=0.8, ls="--", label="target 1.5 (full recording)")
-    ax.set_ylabel("tracking time / decode time")
-    ax.legend(fontsize=7)
-    ax.tick_params(axis="x", labelsize=7)
-    fig.tight_layout()
-    fig.savefig(RESULTS / "tracking_speed.png", dpi=120)
+    plot(table)
     print((RESULTS / "tracking_speed.md").read_text())
 
 

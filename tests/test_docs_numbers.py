@@ -296,7 +296,7 @@ NOT_RESULTS: dict[str, list[str]] = {
         "radius 10-150 px, contrast down to 10 %",
         "8/12/16-bit, odd frame sizes, a 3 px wall",
         "the frame rules at 1000, 12000 and 50000 fps",
-        "target | measured", "| <= 1.5 |", "| < 1 |", "| > 4000 |",
+        "target | measured", "| <= 1.3 |", "| < 1 |", "| > 4000 |",
         # the accuracy table: the camera's inputs, the targets, the ball's SOURCE.txt
         "1 % flicker", "(6 films x 6 seeds of the paper's model", "one simulated 200 um drop",
         "| <= 0.1 px |", "| <= 0.3 px |", "+-0.5 frame", "| within 1 px |", "| 0.3 % |",
