@@ -23,7 +23,7 @@ from simulate.energy import SegmentRecord
 from simulate.params import ImpactParams
 from simulate.phases import (EXITS, OUTCOMES, SEGMENTS, ImpactSetup, SegmentSpec, acceleration,
                              build_setup, exit_events, sticking_certain_at_touch)
-from simulate.results import STATUS_MESSAGES, PhaseSpan, SimulationResult
+from simulate.results import SimulationResult
 from simulate.stepper import C3, C4, C5, Event, SegmentRun, integrate_segment
 
 
@@ -83,7 +83,7 @@ class DeferredStuckResult(SimulationResult):
         records, outcome, failure = _run_segments(setup)
         full = _assemble(setup, records, outcome, failure)
         for field_name in _DEFERRED_FIELDS:
-            object.__setattr__(self, field_name, full.__dict__[field_name])
+            object.__setattr__(self, field_name, getattr(full, field_name))
         if full.status != self.status:  # the bound was wrong, or the integration failed
             object.__setattr__(self, "status", full.status)
         return self.__dict__[name]
@@ -336,56 +336,22 @@ def _first_step(setup: ImpactSetup, phase: str, y: float, v: float,
 
 def _assemble(setup: ImpactSetup, records: list[SegmentRecord], outcome: str,
               failure: str) -> SimulationResult:
+    """The result of a run; its event times, intervals, statistics and message are derived
+    from the records on first access (:meth:`SimulationResult.summarised_later`)."""
     params = setup.params
     m = setup.mass_kg
     v_impact = params.impact_velocity_m_s
-    last = records[-1].run
     stuck = outcome == "stuck"
     # every force but gravity and buoyancy takes energy, and those two do no net work
     # between leaving x = 0 and returning above it: |v_R| <= v exactly, so a rebound faster
     # than the impact is integration error (1 + 6e-9 undamped at rtol 1e-9) and is clamped
-    v_rebound = 0.0 if stuck else min(max(-last.v_end, 0.0), v_impact)
-    status = -1 if failure else (1 if stuck else 0)
-    t_events: dict[str, float] = {}
-    pieces: list[list] = []  # [phase, start, end, event] per interval, PhaseSpan at the end
-    nfev = nsteps = nrejected = 0
-    for rec in records:
-        run = rec.run
-        event = run.event or run.status
-        t_end = run.t_origin + run.tau_end
-        if event not in t_events:
-            t_events[event] = t_end
-        phase = rec.spec.phase
-        if pieces and pieces[-1][0] == phase:
-            pieces[-1][2:] = (t_end, event)
-        else:
-            pieces.append([phase, run.t_origin, t_end, event])
-        nfev += run.nfev
-        nsteps += run.nsteps
-        nrejected += run.nrejected
-    spans = [PhaseSpan(*piece) for piece in pieces]
-    ke0 = 0.5 * m * v_impact**2
-    ke_r = 0.5 * m * v_rebound**2
-    rupture_t = t_events.get("rupture", math.nan) if not stuck else math.nan
-    if not stuck and setup.dry:
-        rupture_t = math.nan
-    surface_t = t_events.get("surface", math.nan)
+    v_rebound = 0.0 if stuck else min(max(-records[-1].run.v_end, 0.0), v_impact)
     ruptured = not stuck and not setup.dry
-    if stuck:
-        detail = f"{last.event or last.status} in {records[-1].spec.name}"
-    else:
-        detail = "the granule left the dry wall" if setup.dry else "the bridge ruptured"
-    message = failure or f"{STATUS_MESSAGES[status]} ({detail})"
-    return SimulationResult.from_fields(
-        params=params, e_n=v_rebound / v_impact, stuck=stuck, v_impact_m_s=v_impact,
-        v_rebound_m_s=v_rebound,
-        t_wall_contact_s=t_events.get("wall_contact", 0.0 if setup.dry else math.nan),
-        t_wall_release_s=t_events.get("release", math.nan),
-        t_emerge_s=surface_t if not setup.dry else math.nan,
-        t_rupture_s=rupture_t,
+    return SimulationResult.summarised_later(
+        outcome, failure, params=params, e_n=v_rebound / v_impact, stuck=stuck,
+        v_impact_m_s=v_impact, v_rebound_m_s=v_rebound,
         rupture_height_m=setup.rupture_height_m if ruptured else math.nan,
         rupture_rule=params.rupture.rule if ruptured else "",
-        attraction_limit_m=setup.attraction_limit_m,
-        t_end_s=last.t_end, phases=tuple(spans), t_events=t_events, kinetic_impact_j=ke0,
-        kinetic_rebound_j=ke_r, status=status, message=message,
-        nfev=nfev, nsteps=nsteps, nrejected=nrejected, setup=setup, records=tuple(records))
+        attraction_limit_m=setup.attraction_limit_m, kinetic_impact_j=0.5 * m * v_impact**2,
+        kinetic_rebound_j=0.5 * m * v_rebound**2,
+        status=-1 if failure else (1 if stuck else 0), setup=setup, records=tuple(records))

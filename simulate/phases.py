@@ -253,7 +253,11 @@ def build_setup(params: ImpactParams) -> ImpactSetup:
         limit = attraction_limit_height(bridge) if params.liquid.surface_tension_n_m > 0.0 \
             and "capillary_pressure" not in params.disabled_forces else math.inf
         rupture_m = rule_rupture_height(params)
-    return ImpactSetup(
+    # every field at once, without the frozen __init__'s object.__setattr__ per field (a
+    # third of this function's work; tests/test_simulate/test_sim_stepper.py checks that
+    # every field is set)
+    setup = object.__new__(ImpactSetup)
+    setup.__dict__.update(
         active_forces=enabled_forces(params),
         params=params, mass_kg=mass, radius_m=radius, stiffness_n_m1_5=k,
         damping_alpha=alpha, damping_n_s_m1_25=F.damping_constant(alpha, mass, k),
@@ -262,6 +266,7 @@ def build_setup(params: ImpactParams) -> ImpactSetup:
         bridge=bridge, rupture_height_m=rupture_m, attraction_limit_m=limit,
         carried_volume_m3=entrained_volume_m3(params) if h_s > 0.0 else 0.0,
         hertz_overlap_m=(5.0 * mass * v0 * v0 / (4.0 * k)) ** 0.4)
+    return setup
 
 
 def enabled_forces(params: ImpactParams) -> frozenset[str]:

@@ -188,6 +188,31 @@ class SimulationResult:
         result.__dict__.update(fields)
         return result
 
+    @classmethod
+    def summarised_later(cls, outcome: str, failure: str, **fields: Any) -> SimulationResult:
+        """The result with every field but the :data:`SUMMARY_FIELDS` given (checked); those
+        are derived from the records on first access (:func:`summary_fields`, from the run's
+        ``outcome`` and ``failure`` text): e_n alone does not pay for them (a third of the
+        work of the result of a dry impact at rtol 1e-4)."""
+        if fields.keys() != _EAGER_FIELDS:
+            raise TypeError(f"SimulationResult.summarised_later needs exactly the fields "
+                            f"{sorted(_EAGER_FIELDS)}; got {sorted(fields)}")
+        result = object.__new__(cls)
+        fields["_summary_of"] = (outcome, failure)
+        result.__dict__.update(fields)
+        return result
+
+    def __getattr__(self, name: str) -> Any:
+        # only called for an attribute not in the instance's dict: a summary field not derived
+        # yet (summarised_later); the dict is filled in place (frozen: no __setattr__)
+        state = self.__dict__
+        if name not in SUMMARY_FIELDS or "_summary_of" not in state:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        outcome, failure = state["_summary_of"]
+        state.update(summary_fields(state["setup"], state["records"], outcome, failure))
+        del state["_summary_of"]
+        return state[name]
+
     @cached_property
     def _ledger(self) -> tuple[dict[tuple[str, str], float], list[dict[str, float | str]]]:
         return ledger(self.setup, self.records)
@@ -322,6 +347,66 @@ class SimulationResult:
 
 
 _RESULT_FIELDS = frozenset(f.name for f in fields(SimulationResult))
+#: the fields that summarise the segments: event times, intervals, solver statistics, message
+SUMMARY_FIELDS = frozenset((
+    "t_wall_contact_s", "t_wall_release_s", "t_emerge_s", "t_rupture_s", "t_end_s", "phases",
+    "t_events", "message", "nfev", "nsteps", "nrejected"))
+_EAGER_FIELDS = _RESULT_FIELDS - SUMMARY_FIELDS
+
+
+def summary_fields(setup: ImpactSetup, records: tuple[SegmentRecord, ...], outcome: str,
+                   failure: str) -> dict[str, Any]:
+    """The :data:`SUMMARY_FIELDS` of a run from its segment records.
+
+    Parameters
+    ----------
+    setup : ImpactSetup
+        The impact's constants.
+    records : tuple of SegmentRecord
+        The segments as integrated, in order.
+    outcome : str
+        "rebound" or "stuck".
+    failure : str
+        The failure text, "" if none.
+
+    Returns
+    -------
+    dict
+        Field name -> value.
+    """
+    stuck = outcome == "stuck"
+    status = -1 if failure else (1 if stuck else 0)
+    t_events: dict[str, float] = {}
+    pieces: list[list] = []  # [phase, start, end, event] per interval, PhaseSpan at the end
+    nfev = nsteps = nrejected = 0
+    for rec in records:
+        run = rec.run
+        event = run.event or run.status
+        t_end = run.t_origin + run.tau_end
+        if event not in t_events:
+            t_events[event] = t_end
+        phase = rec.spec.phase
+        if pieces and pieces[-1][0] == phase:
+            pieces[-1][2:] = (t_end, event)
+        else:
+            pieces.append([phase, run.t_origin, t_end, event])
+        nfev += run.nfev
+        nsteps += run.nsteps
+        nrejected += run.nrejected
+    last = records[-1]
+    dry = setup.dry
+    if stuck:
+        detail = f"{last.run.event or last.run.status} in {last.spec.name}"
+    else:
+        detail = "the granule left the dry wall" if dry else "the bridge ruptured"
+    return {
+        "t_wall_contact_s": t_events.get("wall_contact", 0.0 if dry else math.nan),
+        "t_wall_release_s": t_events.get("release", math.nan),
+        "t_emerge_s": math.nan if dry else t_events.get("surface", math.nan),
+        "t_rupture_s": math.nan if stuck or dry else t_events.get("rupture", math.nan),
+        "t_end_s": last.run.t_end, "phases": tuple(PhaseSpan(*piece) for piece in pieces),
+        "t_events": t_events, "message": failure or f"{STATUS_MESSAGES[status]} ({detail})",
+        "nfev": nfev, "nsteps": nsteps, "nrejected": nrejected}
 
 
 def dense_trajectory(records: tuple[SegmentRecord, ...]) -> DenseTrajectory:

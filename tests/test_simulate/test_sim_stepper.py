@@ -6,6 +6,7 @@ reaches a level b < A is asin(b / A) / ω exactly. And the end of contact of a d
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -72,3 +73,16 @@ def test_events_built_field_by_field_match_their_fields() -> None:
             assert ev.y_level is None or isinstance(ev.y_level, float)
             if ev.y_level is not None and math.isfinite(ev.y_level):  # func is y - level
                 assert ev.func(ev.y_level + 1e-6, 0.3) > 0.0 > ev.func(ev.y_level - 1e-6, 0.3)
+
+
+def test_setup_and_result_built_without_their_init_have_every_field() -> None:
+    # build_setup and the integrator fill the frozen dataclasses' __dict__ at once
+    for layer in (0.0, 1e-4, 1e-3):
+        p = ImpactParams.paper_default().replace(layer_thickness_m=layer)
+        setup = build_setup(p)
+        assert {f.name for f in dataclasses.fields(setup)} <= set(vars(setup))
+        r = simulate_impact(p)
+        for f in dataclasses.fields(r):  # the summary fields derived on first access
+            getattr(r, f.name)
+        assert {f.name for f in dataclasses.fields(r)} <= set(vars(r))
+        assert "_summary_of" not in vars(r)
