@@ -20,15 +20,4 @@ from simulate.camera.drops import (
     write_drop,
 )
 
-__all__ = [
-    "CameraSettings",
-    "DropScatter",
-    "RenderedDrop",
-    "TRUTH_COLUMNS",
-    "condition_label",
-    "draw_scatter",
-    "render_batch",
-    "render_drop",
-    "sidecar_for",
-    "write_drop",
-]
+from simulate.camera.drops import __all__  # noqa: E402,F401  (one list of the public names)
