@@ -34,6 +34,7 @@ from restitution import tables
 from restitution.condition.compare import Simulator, params_for_condition
 from restitution.errors import CompareError
 from restitution.outputs import write_json
+from simulate.choices import checked_choices
 from simulate.integrate import simulate_impact
 from simulate.param_file import params_document
 from simulate.params import ImpactParams
@@ -166,14 +167,7 @@ def validate_fit_names(names: Sequence[str]) -> tuple[str, ...]:
     ValueError
         For an unknown or repeated name, naming the allowed ones.
     """
-    names = tuple(names)
-    unknown = [n for n in names if n not in FITTABLE]
-    if unknown or not names:
-        raise ValueError(f"cannot fit {', '.join(unknown) or 'nothing'}; "
-                         f"choose from {', '.join(FITTABLE)}")
-    if len(set(names)) != len(names):
-        raise ValueError(f"fit parameters repeated: {', '.join(names)}")
-    return names
+    return checked_choices(names, FITTABLE, what="fit parameter", unknown="cannot fit")
 
 
 def fit_model(measured: pd.DataFrame, base: ImpactParams, names: Sequence[str], *,

@@ -16,6 +16,7 @@ dem       capillary + viscous bridge DEM law (:class:`simulate.models.bridge_dem
 
 from __future__ import annotations
 
+from simulate.choices import checked_choices
 from simulate.models.base import Conditions, ModelParameter, RestitutionModel
 from simulate.models.bridge_dem import BridgeDemModel
 from simulate.models.lubrication import MasterCurveModel, StokesLubricationModel
@@ -36,14 +37,7 @@ def get_model(name: str, **kwargs: object) -> RestitutionModel:
 
 def parse_model_names(text: str) -> tuple[str, ...]:
     """``"paper,stokes"`` -> ("paper", "stokes"); unknown or repeated names raise ValueError."""
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
-    unknown = [n for n in names if n not in MODELS]
-    if unknown or not names:
-        raise ValueError(f"unknown model {', '.join(unknown) or '(none)'}; "
-                         f"choose from {', '.join(MODELS)}")
-    if len(set(names)) != len(names):
-        raise ValueError(f"models repeated: {text}")
-    return names
+    return checked_choices((n.strip() for n in text.split(",") if n.strip()), MODELS, what="model")
 
 
 __all__ = ["MODELS", "BridgeDemModel", "Conditions", "MasterCurveModel", "ModelParameter",
