@@ -28,6 +28,9 @@ from restitution.outputs import checked_numbers, parse_flag, recorded_conditions
 Z_95 = 1.959963984540054
 #: bootstrap resamples for the CI of the mean
 N_BOOTSTRAP = 4000
+#: resampled values drawn at once by the bootstrap (8 bytes each for the indices, 8 for the
+#: values: 4 MB whatever the number of drops)
+BOOTSTRAP_CHUNK_VALUES = 1 << 18
 #: Tukey fence factor for flagging outlier drops
 OUTLIER_IQR_FACTOR = 1.5
 #: condition_label of the drops that failed before their condition fields were read
@@ -50,12 +53,23 @@ def bootstrap_mean_ci(values: np.ndarray, *, n_resamples: int = N_BOOTSTRAP, see
     -------
     (float, float)
         Lower and upper bound; NaN for fewer than two values.
+
+    Notes
+    -----
+    The resamples are drawn a block of rows at a time (:data:`BOOTSTRAP_CHUNK_VALUES` values
+    a block), so the memory is bounded whatever n; numpy's Generator continues one stream
+    across calls, so the blocks are the rows of the single ``(n_resamples, n)`` draw and the
+    interval is the same as from that draw, bit for bit.
     """
     values = np.asarray(values, dtype=float)
     if values.size < 2:
         return float("nan"), float("nan")
     rng = np.random.default_rng(seed)
-    means = values[rng.integers(0, values.size, size=(n_resamples, values.size))].mean(axis=1)
+    means = np.empty(n_resamples)
+    rows = max(1, BOOTSTRAP_CHUNK_VALUES // values.size)
+    for start in range(0, n_resamples, rows):
+        stop = min(start + rows, n_resamples)
+        means[start:stop] = values[rng.integers(0, values.size, size=(stop - start, values.size))].mean(axis=1)
     low, high = np.percentile(means, [2.5, 97.5])
     return float(low), float(high)
 

@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import tracemalloc
+
 import numpy as np
 import pandas as pd
 import pytest
 
-from restitution.condition.stats import (SMALL_SAMPLE, bootstrap_mean_ci, mean_ci, outlier_mask, per_condition,
-                                         summarise, wilson_interval)
+from restitution.condition import stats
+from restitution.condition.stats import (
+    SMALL_SAMPLE,
+    bootstrap_mean_ci,
+    mean_ci,
+    outlier_mask,
+    summarise,
+    wilson_interval,
+)
 
 
 def test_wilson_interval_matches_the_closed_form() -> None:
@@ -29,6 +38,31 @@ def test_bootstrap_ci_covers_the_true_mean_at_about_95_percent() -> None:
     # 200 trials of a 95 % interval: binomial sd 1.5 %; the percentile bootstrap is known to
     # undercover slightly at n = 50, so accept 90-99 %
     assert 0.90 <= hits / trials <= 0.99
+
+
+@pytest.mark.parametrize("n, chunk_values", [(10, 1 << 18), (37, 1000), (1000, 3000), (5000, 4999)])
+def test_the_bootstrap_drawn_in_blocks_is_the_single_draw(monkeypatch: pytest.MonkeyPatch, n: int,
+                                                          chunk_values: int) -> None:
+    # one block of all 4000 rows; blocks of 27 rows (4000 = 148 x 27 + 4), of 3 rows and of 1
+    # row (fewer values a block than n): the same resamples as one (n_resamples, n) draw, so
+    # the same interval bit for bit
+    monkeypatch.setattr(stats, "BOOTSTRAP_CHUNK_VALUES", chunk_values)
+    sample = np.random.default_rng(n).beta(5, 5, size=n)
+    rng = np.random.default_rng(0)
+    single = np.percentile(sample[rng.integers(0, n, size=(stats.N_BOOTSTRAP, n))].mean(axis=1), [2.5, 97.5])
+    assert bootstrap_mean_ci(sample) == (float(single[0]), float(single[1]))
+
+
+def test_the_bootstrap_memory_does_not_grow_with_the_drops() -> None:
+    # 5000 drops: one (4000, 5000) draw held 320 MB (indices and values); in blocks, a few MB
+    sample = np.random.default_rng(1).beta(5, 5, size=5000)
+    tracemalloc.start()
+    try:
+        bootstrap_mean_ci(sample)
+        peak_bytes = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak_bytes < 2.5 * 8 * stats.BOOTSTRAP_CHUNK_VALUES  # 4 MB of blocks, plus the means
 
 
 def test_the_ci_of_a_few_drops_covers_the_true_mean_at_about_95_percent() -> None:
