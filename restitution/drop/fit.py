@@ -21,6 +21,7 @@ the result).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
@@ -151,15 +152,16 @@ class FlightFit:
 
 
 def _crossing_time(params: np.ndarray, t_ref: float, x_m: float, near_s: float) -> float:
-    x0, v0, a = params
+    x0, v0, a = params.tolist()
     c = x0 - x_m
     if abs(a) < 1e-12:
         return t_ref - c / v0 if v0 != 0 else float("nan")
     disc = v0 * v0 - 2.0 * a * c
     if disc < 0:
         return float("nan")
-    roots = t_ref + (-v0 + np.array([1.0, -1.0]) * np.sqrt(disc)) / a
-    return float(roots[np.argmin(np.abs(roots - near_s))])
+    root = math.sqrt(disc)
+    first, second = t_ref + (-v0 + root) / a, t_ref + (-v0 - root) / a
+    return float(first if abs(first - near_s) <= abs(second - near_s) else second)
 
 
 @lru_cache(maxsize=256)
@@ -201,45 +203,73 @@ def fit_flight(
     ------
     FitError
         When fewer than ``settings.min_frames`` frames remain.
+
+    Notes
+    -----
+    Each least-squares step solves the 3 x 3 normal equations in a scaled time
+    ``u = (t - t_ref) / T`` (``T`` the window's largest ``|t - t_ref|``), where they are well
+    conditioned: the same solution as a general least-squares solver to rounding (~1e-14
+    relative), at a tenth of its cost on a window of a few dozen frames.
     """
     n = len(t_s)
     if n < settings.min_frames:
         raise FitError(f"{n} {what}: fewer than the {settings.min_frames} needed")
     tau = t_s - t_ref_s
     design = np.column_stack([np.ones(n), tau, 0.5 * tau**2])
+    span = float(np.max(np.abs(tau)))
+    span = span if span > 0 else 1.0
+    unscale = np.array([1.0, 1.0 / span, 1.0 / span**2])
+    scaled = design * unscale  # columns 1, u, u^2 / 2
     finite_err = x_err_m[np.isfinite(x_err_m) & (x_err_m > 0)]
-    noise_floor = float(np.median(finite_err)) if finite_err.size else 1e-9
-    prior_row = np.array([[0.0, 0.0, 1.0 / settings.gravity_sigma_m_s2]])
-    prior_target = np.array([settings.gravity_m_s2 / settings.gravity_sigma_m_s2])
+    noise_floor = _median(finite_err) if finite_err.size else 1e-9
+    # the prior row [0, 0, 1 / gravity_sigma] on (x0, v0, a) is [0, 0, prior] on the scaled parameters
+    prior = 1.0 / (settings.gravity_sigma_m_s2 * span**2)
+    prior_target = settings.gravity_m_s2 / settings.gravity_sigma_m_s2
+
+    def solve(used: np.ndarray, sigma: float) -> np.ndarray:
+        rows = scaled[used]
+        normal = rows.T @ rows
+        normal[2, 2] += (sigma * prior) ** 2
+        rhs = rows.T @ x_m[used]
+        rhs[2] += sigma**2 * prior * prior_target
+        return np.linalg.solve(normal, rhs) * unscale
+
     used = np.ones(n, dtype=bool)
     sigma = noise_floor
     for _ in range(6):
-        a_w = np.vstack([design[used] / sigma, prior_row])
-        y_w = np.concatenate([x_m[used] / sigma, prior_target])
-        params, *_ = np.linalg.lstsq(a_w, y_w, rcond=None)
+        params = solve(used, sigma)
         resid = x_m - design @ params
         dof = max(int(used.sum()) - 2, 1)  # the prior pins the third parameter
         rms = float(np.sqrt(np.sum(resid[used] ** 2) / dof))
-        robust = 1.4826 * float(np.median(np.abs(resid[used])))
+        robust = 1.4826 * _median(np.abs(resid[used]))
         sigma = max(rms, noise_floor)
         new_used = np.abs(resid) <= settings.clip_sigma * max(robust, noise_floor)
         if new_used.sum() < settings.min_frames or np.array_equal(new_used, used):
             break
         used = new_used
     else:  # six rounds without settling: the fit returned is the one of the final mask
-        a_w = np.vstack([design[used] / sigma, prior_row])
-        params, *_ = np.linalg.lstsq(a_w, np.concatenate([x_m[used] / sigma, prior_target]), rcond=None)
+        params = solve(used, sigma)
         resid = x_m - design @ params
     if used.sum() < settings.min_frames:
         raise FitError(f"{int(used.sum())} {what} left after outlier rejection: fewer than the "
                        f"{settings.min_frames} needed")
-    widen = _one_sigma_quantile(max(int(used.sum()) - 2, 1))
-    a_w = np.vstack([design[used] / (sigma * widen), prior_row])
-    cov = np.linalg.inv(a_w.T @ a_w)
+    widen = sigma * _one_sigma_quantile(max(int(used.sum()) - 2, 1))
+    rows = scaled[used] / widen
+    normal = rows.T @ rows
+    normal[2, 2] += prior**2
+    cov = np.linalg.inv(normal) * np.outer(unscale, unscale)
     return FlightFit(
         params=params, cov=cov, t_ref_s=t_ref_s, t_s=t_s, used=used,
         rms_m=float(np.sqrt(np.mean(resid[used] ** 2))),
     )
+
+
+def _median(values: np.ndarray) -> float:
+    """Median of a 1-D array without NaN, as :func:`numpy.median` gives it (the mean of the two
+    middle values for an even count) at a fraction of its call overhead on a short array."""
+    ordered = np.sort(values)
+    middle = ordered.size // 2
+    return float(ordered[middle]) if ordered.size % 2 else float((ordered[middle - 1] + ordered[middle]) / 2)
 
 
 @dataclass(frozen=True)
@@ -468,7 +498,7 @@ def _select_windows(kin: Kinematics, cols: _Columns, s: FitSettings) -> _Windows
     settled = rebound[t[rebound] > rupture_t + s.rebound_skip_s]
     if settled.size and _limit(settled, t, s.rebound_window_s).size >= s.min_frames:
         rebound = settled
-    frame_s = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    frame_s = _median(np.diff(t)) if len(t) > 1 else 0.0
     err = max(rupture_err if np.isfinite(rupture_err) else 0.0, s.rupture_lag_frames * frame_s / np.sqrt(3.0))
     return _Windows(approach, _limit(rebound, t, s.rebound_window_s), rupture_t, err, source)
 
@@ -583,13 +613,31 @@ def _contact(fit: FlightFit) -> tuple[float, float, float]:
     return tc, speed(fit.params), propagate(speed, fit.params, fit.cov)
 
 
-def _fit_once(kin: Kinematics, cols: _Columns, s: FitSettings, accelerations: bool = True) -> ImpactFit:
+#: A drop's flight fits by window: (which end is the reference, the window's row indices) -> fit
+_FlightFits = dict[tuple[int, bytes], FlightFit]
+
+
+def _window_fit(fits: _FlightFits, cols: _Columns, idx: np.ndarray, ref: int, s: FitSettings,
+                what: str) -> FlightFit:
+    """:func:`fit_flight` of the rows ``idx``, its reference time that of row ``idx[ref]``; a
+    window already fitted for this drop is taken from ``fits`` (most window variants of
+    :func:`fit_impact` change one of the two windows only: the other is the nominal one)."""
+    key = (ref, idx.tobytes())
+    fit = fits.get(key)
+    if fit is None:
+        t, x, err = _columns(cols, idx)
+        fit = fits[key] = fit_flight(t, x, err, t_ref_s=float(t[ref]), settings=s, what=what)
+    return fit
+
+
+def _fit_once(kin: Kinematics, cols: _Columns, s: FitSettings, fits: _FlightFits,
+              accelerations: bool = True) -> ImpactFit:
     """One fit of the drop with one set of windows (fit_impact repeats it over the variants,
-    which need only e_n: ``accelerations`` False skips the prior-free fits)."""
+    which need only e_n: ``accelerations`` False skips the prior-free fits). ``fits`` holds
+    the drop's flight fits so far (the variants share the gravity prior and outlier rule)."""
     win = _select_windows(kin, cols, s)
     t, x, err = _columns(cols, win.approach)
-    approach = fit_flight(t, x, err, t_ref_s=float(t[-1]), settings=s,
-                          what="frames of free flight before the impact")
+    approach = _window_fit(fits, cols, win.approach, -1, s, "frames of free flight before the impact")
     a_app, a_app_err = (free_acceleration(t, x, err, approach.used, approach.t_ref_s)
                         if accelerations else (np.nan, np.nan))
     t_contact, v, v_err = _contact(approach)
@@ -605,8 +653,7 @@ def _fit_once(kin: Kinematics, cols: _Columns, s: FitSettings, accelerations: bo
     if win.rebound.size == 0:
         return stuck
     t, x, err = _columns(cols, win.rebound)
-    rebound = fit_flight(t, x, err, t_ref_s=float(t[0]), settings=s,
-                         what="frames of free flight after the rupture / release")
+    rebound = _window_fit(fits, cols, win.rebound, 0, s, "frames of free flight after the rupture / release")
     a_reb, a_reb_err = (free_acceleration(t, x, err, rebound.used, rebound.t_ref_s)
                         if accelerations else (np.nan, np.nan))
     if kin.dry:
@@ -741,8 +788,9 @@ def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> Impact
         is also reported in ``warning``.
     """
     cols = _Columns.of(kin.table)
+    fits: _FlightFits = {}
     try:
-        nominal = _with_gravity_check(_with_scale_error(_fit_once(kin, cols, settings), kin), settings)
+        nominal = _with_gravity_check(_with_scale_error(_fit_once(kin, cols, settings, fits), kin), settings)
     except FitError as exc:
         return ImpactFit.failed("; ".join(m for m in (str(exc), _approach_gravity_hint(cols, settings)) if m))
     if nominal.stuck:
@@ -750,7 +798,7 @@ def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> Impact
     values = []
     for variant in _variants(settings):
         try:
-            values.append(_fit_once(kin, cols, variant, accelerations=False).e_n)
+            values.append(_fit_once(kin, cols, variant, fits, accelerations=False).e_n)
         except FitError:
             continue
     spread = window_spread(nominal.e_n, values)
