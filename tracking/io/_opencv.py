@@ -16,6 +16,12 @@ nothing. A consumer that only reads gains nothing from it and would pay the hand
 the threads, so it is not done for it. :meth:`VideoSource.prefetch` starts it before a pause
 (the tracker's background model), so the frames after the pause are ready.
 
+Opening costs a header read and one decoded frame where the file vouches for its frame count:
+an AVI whose RIFF chunks end exactly at the end of the file (:func:`_whole_riff`) was closed
+by its writer, and its index counts the frames. Other files are counted by decoding at the
+stated end (OpenCV's seek decodes up to 16 frames before its target: 4-5 ms on the lab's
+512 x 256 MJPEG files, more than the rest of the open), which also finds a truncated file.
+
 FFmpeg's own decoder threads are off (``DECODER_THREADS``): on the lab's 512 x 256 MJPEG frames
 one thread decodes 1.6x faster than FFmpeg's default threading, and on the H.264 clips of
 shared/realdata it is as fast or faster (0.30 against 0.39 ms per 800 x 384 frame); the second
@@ -180,6 +186,12 @@ class VideoSource(FrameSource):
         container_fps = float(cap.get(cv2.CAP_PROP_FPS))
         self._header = {"container_fps": container_fps} if container_fps > 0 else {}
         stated = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        self._remember(0, first)
+        if stated > 0 and path.suffix.lower() == ".avi" and _whole_riff(path):
+            # A complete AVI: its index counts the frames; the decoder stays after frame 0.
+            self._n_frames = stated
+            self._next = 1
+            return
         # frame 0 is decoded: at least one frame (FFmpeg cannot seek back in a 1-frame file,
         # so counting from the start finds none after it)
         self._n_frames = max(_count_frames(cap, stated), 1)
@@ -192,7 +204,6 @@ class VideoSource(FrameSource):
             )
         cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
         self._next = 0
-        self._remember(0, first)
 
     def _read_frame(self, index: int) -> np.ndarray:
         asked_s = time.perf_counter()
@@ -458,6 +469,28 @@ def _grey(frame: np.ndarray) -> np.ndarray:
         code = cv2.COLOR_BGRA2GRAY if frame.shape[2] == 4 else cv2.COLOR_BGR2GRAY
         return cv2.cvtColor(frame, code)
     return frame
+
+
+def _whole_riff(path: Path) -> bool:
+    """The AVI file ends where its RIFF chunks say: the ``RIFF AVI `` chunk and the OpenDML
+    ``RIFF AVIX`` chunks after it (each size padded to even) add up to the file's size exactly.
+
+    Only a file written to its end (the writer set the sizes when it closed it) passes; a
+    truncated copy, a file still being written or anything unexpected does not, and is then
+    counted by decoding (:func:`_count_frames`). Reads 12 bytes per chunk.
+    """
+    size = path.stat().st_size
+    offset, form = 0, b"AVI "
+    with path.open("rb") as file:
+        while offset < size:
+            file.seek(offset)
+            head = file.read(12)
+            if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != form:
+                return False
+            offset += 8 + int.from_bytes(head[4:8], "little")
+            offset += offset % 2
+            form = b"AVIX"
+    return offset == size
 
 
 def _count_frames(cap: cv2.VideoCapture, hint: int) -> int:
