@@ -165,12 +165,12 @@ def _time_split(paths: list[Path]) -> dict[str, float]:
     """Seconds per stage of one serial pass over ``paths``, decoding ahead off, figures on."""
     from dataclasses import replace
 
-    from restitution.batch.runner import ProcessSettings, _physical_table, _write_tables, drops_table
+    from restitution.batch.runner import _write_tables, drops_table, physical_columns
     from restitution.drop.figures import save_drop_figures
     from restitution.drop.fit import fit_impact
     from restitution.drop.frame_keeper import keep_frames
     from restitution.drop.kinematics import to_physical
-    from restitution.outputs import store_cached_row, write_table
+    from restitution.outputs import store_cached_row, write_columns
     from tracking.io import open_recording, set_decode_ahead
     from tracking.track import track_recording
 
@@ -192,7 +192,7 @@ def _time_split(paths: list[Path]) -> dict[str, float]:
                                       granule_diameter_mm=rec.conditions.get("granule_diameter_mm"))
                     fit = fit_impact(kin)
                     t3 = time.perf_counter()
-                    write_table(out / "tracks" / f"d{k}.csv", _physical_table(f"d{k}", track, kin.table))
+                    write_columns(out / "tracks" / f"d{k}.csv", physical_columns(f"d{k}", track, kin.table))
                     row = {"video": f"d{k}", "status": "ok", **fit.as_row()}
                     store_cached_row(out, f"d{k}", "key", row)
                     t4 = time.perf_counter()

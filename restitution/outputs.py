@@ -10,7 +10,9 @@ processing settings and the package version.
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import json
 import math
 import os
@@ -20,6 +22,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from restitution import tables
@@ -57,6 +60,68 @@ def write_table(path: Path, table: pd.DataFrame) -> Path:
     if path.suffix == ".parquet":
         return atomic_write(path, lambda tmp: table.to_parquet(tmp, index=False))
     return atomic_write(path, lambda tmp: table.to_csv(tmp, index=False))
+
+
+def write_columns(path: Path, columns: Mapping[str, Any]) -> Path:
+    """Atomically write the CSV text of :func:`csv_text` (``columns`` by name, in order) to ``path``."""
+    data = csv_text(columns).encode("utf-8")
+    return atomic_write(path, lambda tmp: tmp.write_bytes(data))
+
+
+def csv_text(columns: Mapping[str, Any]) -> str:
+    """The CSV text ``pandas.DataFrame(columns).to_csv(index=False)`` gives, without the DataFrame.
+
+    A per-drop table of ~50 rows costs pandas ~3 ms to lay out and format (its block
+    machinery, not the formatting); this formats each column once, as pandas does (an integer
+    or boolean column by NumPy's ``astype(str)``, missing values as empty cells, text
+    cells as they are; a float's text is Python's ``repr``, the shortest round-trip text NumPy
+    also gives), and hands the rows to :mod:`csv` with pandas' dialect (``,``, ``"``
+    quoting where needed, ``os.linesep``): the same bytes.
+
+    Parameters
+    ----------
+    columns : mapping of str to array-like
+        Equal-length 1-D columns: float, integer or bool NumPy arrays, or text columns (str
+        cells, missing cells None or NaN).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    TypeError
+        A column of another kind (pandas formats those in ways this does not copy).
+    """
+    cells = []
+    for name, column in columns.items():
+        values = np.asarray(column)
+        if values.dtype == np.float64:  # Python's repr is NumPy's shortest round-trip text of a float64
+            text = ["" if math.isnan(value) else repr(value) for value in values.tolist()]
+        elif values.dtype.kind == "f":  # float32's shortest text, not that of its float64 value
+            text = np.where(np.isnan(values), "", values.astype(str)).tolist()
+        elif values.dtype.kind in "iub":
+            text = values.astype(str).tolist()
+        elif values.dtype.kind in "OU":
+            text = ["" if _missing(cell) else _text_cell(name, cell) for cell in values.tolist()]
+        else:
+            raise TypeError(f"column {name!r} is of dtype {values.dtype}: not a float, integer, bool or text column")
+        cells.append(text)
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator=os.linesep)
+    writer.writerow(list(columns))
+    writer.writerows(zip(*cells))
+    return out.getvalue()
+
+
+def _missing(cell: Any) -> bool:
+    return cell is None or cell is pd.NA or (isinstance(cell, float) and math.isnan(cell))
+
+
+def _text_cell(name: str, cell: Any) -> str:
+    if not isinstance(cell, str):
+        raise TypeError(f"column {name!r} holds {type(cell).__name__} cells: not a text column")
+    return cell
 
 
 def read_csv_table(path: Path, error: type[Exception]) -> pd.DataFrame:

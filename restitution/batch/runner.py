@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import pandas as pd
 
 from restitution import tables
@@ -37,6 +38,7 @@ from restitution.outputs import (
     package_version,
     safe_name,
     store_cached_row,
+    write_columns,
     write_json,
     write_table,
 )
@@ -171,11 +173,29 @@ def video_names(paths: Sequence[Path]) -> list[str]:
     return unique
 
 
-def _physical_table(video: str, track: pd.DataFrame, kin_table: pd.DataFrame) -> pd.DataFrame:
-    """The per-drop table written to tracks/ (:data:`restitution.tables.TRACK`): the video, the
-    Track, and x (m) and v (m/s) of the frames the kinematics use."""
-    table = track.merge(kin_table[["frame", "x_m", "v_m_s"]], on="frame", how="left")
-    return table.assign(video=video)[list(tables.TRACK.names())]
+#: the columns of tracks/<video>.csv taken from the kinematics table
+_KIN_COLUMNS = ("x_m", "v_m_s")
+
+
+def physical_columns(video: str, track: pd.DataFrame, kin_table: pd.DataFrame) -> dict[str, np.ndarray]:
+    """The per-drop table written to tracks/ (:data:`restitution.tables.TRACK`), by column: the
+    video, the Track, and x (m) and v (m/s) of the frames the kinematics use (NaN for the others).
+
+    The same table as ``track.merge(kin_table, on="frame", how="left")`` (the Track's row
+    order), as arrays for :func:`restitution.outputs.write_columns` (no DataFrame is built).
+    """
+    frames = track["frame"].to_numpy()
+    columns = {"video": np.full(len(frames), video, dtype=object)}
+    columns |= {name: track[name].to_numpy() for name in tables.TRACK.names() if name not in (*columns, *_KIN_COLUMNS)}
+    columns |= {name: np.full(len(frames), np.nan) for name in _KIN_COLUMNS}
+    kin_frames = kin_table["frame"].to_numpy()
+    if kin_frames.size:
+        order = np.argsort(kin_frames, kind="stable")
+        at = np.minimum(np.searchsorted(kin_frames[order], frames), kin_frames.size - 1)
+        found = kin_frames[order][at] == frames
+        for name in _KIN_COLUMNS:
+            columns[name][found] = kin_table[name].to_numpy(float)[order][at[found]]
+    return {name: columns[name] for name in tables.TRACK.names()}
 
 
 #: drops.csv columns naming a drop's figures, one per kind of :func:`restitution.drop.figures.drop_figure_paths`
@@ -288,7 +308,7 @@ def process_one(path: str, video: str, out_dir: str, settings: ProcessSettings) 
                 granule_diameter_image_mm=2.0 * float(meta.radius_free_px) * kin.scale.m_per_px * 1e3,
             )
             track_file = out / "tracks" / f"{video}.csv"
-            write_table(track_file, _physical_table(video, track, kin.table))
+            write_columns(track_file, physical_columns(video, track, kin.table))
             row["track_file"] = str(track_file.relative_to(out))
             if settings.figures:
                 save_drop_figures(out, video, tracked.frames, track, meta, kin, fit)

@@ -170,18 +170,32 @@ def smoothed_velocity(t_s: np.ndarray, x_m: np.ndarray, half_width: int = VELOCI
     -------
     ndarray, shape (n,)
         dx/dt, m/s; NaN when fewer than three samples exist.
+
+    Notes
+    -----
+    Sample ``i`` takes the ``2 * half_width + 1`` samples around it (shifted inwards at the
+    ends). All windows are fitted at once: the normal equations of each in its own centred,
+    scaled time ``u = (t - mean) / max|t - mean|`` (well conditioned there), solved as one
+    stacked 3 x 3 system; the same derivative as a quadratic :func:`numpy.polyfit` of each
+    window to rounding.
     """
+    t_s, x_m = np.asarray(t_s, dtype=float), np.asarray(x_m, dtype=float)
     n = len(t_s)
-    v = np.full(n, np.nan)
     if n < 3:
-        return v
-    for i in range(n):
-        lo = max(0, min(i - half_width, n - (2 * half_width + 1)))
-        hi = min(n, lo + 2 * half_width + 1)
-        dt = t_s[lo:hi] - t_s[i]
-        coeffs = np.polyfit(dt, x_m[lo:hi], deg=min(2, hi - lo - 1))
-        v[i] = coeffs[-2]
-    return v
+        return np.full(n, np.nan)
+    width = min(n, 2 * half_width + 1)
+    windows = np.clip(np.arange(n) - half_width, 0, n - width)[:, None] + np.arange(width)
+    t, x = t_s[windows], x_m[windows]
+    centre = t.mean(axis=1, keepdims=True)
+    span = np.abs(t - centre).max(axis=1, keepdims=True)
+    u = (t - centre) / span
+    powers = u[:, :, None] ** np.arange(5)  # (n, width, 5): u^0 .. u^4
+    moments = powers.sum(axis=1)
+    normal = moments[:, [[0, 1, 2], [1, 2, 3], [2, 3, 4]]]
+    rhs = np.einsum("nw,nwk->nk", x - x.mean(axis=1, keepdims=True), powers[:, :, :3])
+    coeffs = np.linalg.solve(normal, rhs[:, :, None])[:, :, 0]
+    u_at = (t_s - centre[:, 0]) / span[:, 0]
+    return (coeffs[:, 1] + 2.0 * coeffs[:, 2] * u_at) / span[:, 0]
 
 
 def _column(track: pd.DataFrame, name: str, default: Any) -> pd.Series:

@@ -16,6 +16,7 @@ from restitution.batch.executor import open_executor, run_tasks, workers_decode_
 from restitution.outputs import (
     CONDITIONS_KEY,
     atomic_write,
+    csv_text,
     input_key,
     load_cached_row,
     parse_flag,
@@ -164,3 +165,43 @@ def test_every_numeric_condition_field_is_checked_in_drops_tables() -> None:
     numeric = set(NUMERIC_KEYS) - NON_CONDITION_KEYS
     assert numeric <= set(NUMERIC_DROP_COLUMNS)
     assert numeric | TEXT_KEYS == set(tables.DROPS.names(tables.CONDITION))
+
+
+def test_csv_text_is_the_text_pandas_writes() -> None:
+    """The per-drop tables' writer gives pandas' bytes for every kind of cell a table holds."""
+    rng = np.random.default_rng(3)
+    floats = np.concatenate([rng.normal(size=1000) * 10.0 ** rng.integers(-320, 300, 1000),
+                             rng.normal(size=1000) * 10.0 ** rng.integers(-6, 18, 1000),
+                             [np.nan, np.inf, -np.inf, -0.0, 0.0, 1e16, 1e-300, 5e-324, 0.1, 1 / 3]])
+    n = floats.size
+    columns = {
+        "video": np.full(n, "a,b \"quoted\" drop", dtype=object),
+        "x_m": floats,
+        "frame": np.arange(n, dtype=np.int64) - 3,
+        "bridge": np.arange(n) % 3 == 0,
+        "quality": pd.array(["ok", None, "lost", "line\nbreak", ""] * (n // 5), dtype="str").to_numpy(),
+        "float32": np.clip(floats, -1e38, 1e38).astype(np.float32),
+        "all_nan": np.full(n, np.nan),
+    }
+    assert csv_text(columns) == pd.DataFrame(columns).to_csv(index=False)
+    assert csv_text({"x": np.zeros(0)}) == pd.DataFrame({"x": np.zeros(0)}).to_csv(index=False)
+    with pytest.raises(TypeError, match="'when'"):
+        csv_text({"when": np.array(["2026-01-01"], dtype="datetime64[D]")})
+
+
+def test_physical_columns_are_the_merged_track_table(tmp_path: Path) -> None:
+    """tracks/<video>.csv as the Track left-merged with the kinematics' x and v: frames the
+    kinematics dropped get NaN, the Track's row order is kept."""
+    from restitution import tables
+    from restitution.batch.runner import physical_columns
+
+    n = 8
+    track = pd.DataFrame({name: np.arange(n, dtype=float) + k for k, name in enumerate(tables.TRACK.names())})
+    track = track.drop(columns=["video", "x_m", "v_m_s"]).assign(
+        frame=np.array([5, 0, 1, 2, 3, 4, 7, 6]), n_edge_points=np.arange(n), bridge=np.arange(n) % 2 == 0,
+        in_film=False, touching_wall=True, quality=pd.array(["ok"] * (n - 1) + ["lost"], dtype="str"))
+    kin = pd.DataFrame({"frame": [4, 1, 2, 7], "x_m": [0.4, 0.1, 0.2, 0.7], "v_m_s": [4.0, 1.0, 2.0, 7.0]})
+    merged = track.merge(kin, on="frame", how="left").assign(video="d")[list(tables.TRACK.names())]
+    assert csv_text(physical_columns("d", track, kin)) == merged.to_csv(index=False)
+    assert csv_text(physical_columns("d", track, kin.iloc[:0])) == \
+        track.assign(video="d", x_m=np.nan, v_m_s=np.nan)[list(tables.TRACK.names())].to_csv(index=False)
