@@ -172,7 +172,9 @@ def sorted_median(values: np.ndarray, axis: int | None = -1) -> np.ndarray:
     """:func:`numpy.median` along ``axis`` (the mean of the two middle values for an even
     count), the same numbers, from a full sort: numpy sorts floats with SIMD, several times
     faster than the partition :func:`numpy.median` uses (0.13 ms against 2.7 ms for 512 rows of
-    256 float32 values).
+    256 float32 values). Of all values (``axis=None``) the two middle ones come from one
+    partition instead, faster for one long array (0.6 ms against 1.4 ms for 32768 float32
+    values); the same numbers.
 
     Parameters
     ----------
@@ -186,9 +188,13 @@ def sorted_median(values: np.ndarray, axis: int | None = -1) -> np.ndarray:
     ndarray
         The medians, ``values``'s shape without ``axis``, ``values``'s dtype for floats.
     """
-    ordered = np.sort(values, axis=axis)
-    axis = 0 if axis is None else axis
-    n = ordered.shape[axis]
+    if axis is None:
+        n = values.size
+        ordered = np.partition(values.ravel(), [max(n // 2 - 1, 0), n // 2])
+        axis = 0
+    else:
+        ordered = np.sort(values, axis=axis)
+        n = ordered.shape[axis]
     upper = np.take(ordered, n // 2, axis=axis)
     if n % 2:
         return upper
@@ -223,12 +229,14 @@ def _fill_never_uncovered(image: np.ndarray, varied: Callable[[], np.ndarray], *
     number of pixels filled.
     """
     dark = (image < 0.5 * float(_row_percentile(image[::4, ::4].reshape(1, -1), _GAIN_PERCENTILE)[0])).astype(np.uint8)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
+    # The labels alone and their areas by counting: a fraction of connectedComponentsWithStats.
+    n, labels = cv2.connectedComponents(dark, connectivity=8)
+    area = np.bincount(labels.ravel(), minlength=n)
     bottom = set(np.unique(labels[-1]).tolist())
-    islands = [k for k in range(1, n) if k not in bottom and stats[k, cv2.CC_STAT_AREA] >= min_area_px]
+    islands = [k for k in range(1, n) if k not in bottom and area[k] >= min_area_px]
     if islands:
         moved = np.bincount(labels[varied()], minlength=n)
-        islands = [k for k in islands if moved[k] >= min_varied * stats[k, cv2.CC_STAT_AREA]]
+        islands = [k for k in islands if moved[k] >= min_varied * area[k]]
     if not islands:
         return image, 0
     mask = np.isin(labels, islands).astype(np.uint8)

@@ -5,8 +5,9 @@ last two only when those leave the granule in it), one coarse search for the gra
 frame only a region of interest around the predicted position; the bridge is searched only once
 the granule has left the film of a wet wall; the loop stops when the granule leaves the view,
 comes to rest, or long enough after the bridge ruptured (or, on a dry wall, after it left the
-wall). Frames are read by index, so a reader with random access never decodes the frames that
-are skipped.
+wall), and then tells the reader (``prefetch(n_frames)``) so that a video stops decoding ahead.
+Frames are read by index, so a reader with random access never decodes the frames that are
+skipped.
 
 Coordinates: ``row_px`` grows downward (the wall is at the bottom), ``col_px`` to the right; the
 centre of pixel (0, 0) is at row 0.0, col 0.0. Times: ``t_s`` is the Recording's ``times_s``
@@ -570,13 +571,29 @@ def track_recording(
         rows_out.append(record)
         if stop:
             break
+    if prefetch is not None:
+        prefetch(n)  # no frame is asked for any more: a video stops decoding ahead
     bar.close()
-    track = pd.DataFrame.from_records(rows_out, columns=list(TRACK_COLUMNS))
-    track["t_s"] = access.times_s[track["frame"].to_numpy()]
-    if not (track["quality"] != "lost").any():
+    columns = _columns(rows_out, access.times_s)
+    if not columns["seen"].any():
         raise TrackFailure(f"{access.name}: no granule found in any analysed frame")
-    meta = _meta(track, lines, dry, n, loop, t_start)
-    return track, meta
+    meta = _meta(columns, lines, dry, n, loop, t_start)
+    return pd.DataFrame({name: columns[name] for name in TRACK_COLUMNS}), meta
+
+
+#: NumPy dtype of every Track column (those of ``pandas.DataFrame.from_records`` on the rows).
+_COLUMN_DTYPES = {"frame": np.int64, "n_edge_points": np.int64, "bridge": bool, "in_film": bool,
+                  "touching_wall": bool, "quality": object}
+
+
+def _columns(rows: list[tuple], times_s: np.ndarray) -> dict[str, np.ndarray]:
+    """The Track table's columns from the loop's rows (``TRACK_COLUMNS`` in order), ``t_s``
+    from the frames' times, and ``seen``: the rows whose granule was found (not "lost")."""
+    columns = {name: np.array(values, dtype=_COLUMN_DTYPES.get(name, np.float64))
+               for name, values in zip(TRACK_COLUMNS, zip(*rows))}
+    columns["t_s"] = times_s[columns["frame"]]
+    columns["seen"] = columns["quality"] != "lost"
+    return columns
 
 
 #: A granule falls: a tracked object whose centre stays within this many pixels (or this
@@ -585,13 +602,14 @@ _STATIC_PX = 2.0
 _STATIC_FRACTION = 0.1
 
 
-def _motion(track: pd.DataFrame) -> tuple[float, bool]:
+def _motion(columns: dict[str, np.ndarray]) -> tuple[float, bool]:
     """How far the tracked centre moved over the track (the diagonal of its bounding box, px),
     and whether that is too little for a falling granule: a static dark object (dust, text, a
-    holder, a ruler mark) or a granule at rest in every analysed frame."""
-    seen = track[track["quality"] != "lost"]
-    rows, cols = seen["row_px"].to_numpy(), seen["col_px"].to_numpy()
-    radius = float(np.nanmedian(seen["radius_px"].to_numpy()))
+    holder, a ruler mark) or a granule at rest in every analysed frame. ``columns``: see
+    :func:`_columns`."""
+    seen = columns["seen"]
+    rows, cols = columns["row_px"][seen], columns["col_px"][seen]
+    radius = float(np.nanmedian(columns["radius_px"][seen]))
     moved = math.hypot(float(np.nanmax(rows) - np.nanmin(rows)), float(np.nanmax(cols) - np.nanmin(cols)))
     return moved, moved < max(_STATIC_PX, _STATIC_FRACTION * radius)
 
@@ -791,21 +809,23 @@ def _update_phase(loop: _Loop, i: int, fit: CircleFit, in_film: bool, touching: 
     return not (-fit.radius_px < fit.row_px < rows + fit.radius_px and 0 <= fit.col_px <= cols - 1)
 
 
-def _meta(track: pd.DataFrame, lines: SceneLines, dry: bool, n: int, loop: _Loop, t_start: float) -> TrackMeta:
-    """Whole-recording results: rupture time from the neck history, free-fall radius."""
+def _meta(columns: dict[str, np.ndarray], lines: SceneLines, dry: bool, n: int, loop: _Loop,
+          t_start: float) -> TrackMeta:
+    """Whole-recording results: rupture time from the neck history, free-fall radius.
+    ``columns``: the Track table's (see :func:`_columns`)."""
     rupture = None
-    if track["bridge"].any():
-        first = int(np.argmax(track["bridge"].to_numpy()))
-        sub = track.iloc[first:]
-        sub = sub[sub["quality"] != "lost"]
-        faded = sub["frame"].isin(loop.faded_frames).to_numpy()
-        rupture = find_rupture(sub["frame"].to_numpy(), sub["t_s"].to_numpy(), sub["neck_px"].to_numpy(),
-                               sub["bridge"].to_numpy(), faded)
-    moved, static = _motion(track)
+    frames = columns["frame"]
+    if columns["bridge"].any():
+        first = int(np.argmax(columns["bridge"]))
+        sub = np.flatnonzero(columns["seen"][first:]) + first
+        faded = np.isin(frames[sub], sorted(loop.faded_frames))
+        rupture = find_rupture(frames[sub], columns["t_s"][sub], columns["neck_px"][sub],
+                               columns["bridge"][sub], faded)
+    moved, static = _motion(columns)
     # Free fall: before the impact, the whole outline seen (the radius is refined only then).
-    whole = track["n_edge_points"].to_numpy() >= _WHOLE_ARC * loop.settings.n_rays
-    ok = np.array([q == "ok" for q in track["quality"].tolist()], dtype=bool)
-    free = track["radius_px"].to_numpy()[ok & whole & (track["frame"].to_numpy() < loop.impact_frame)]
+    whole = columns["n_edge_points"] >= _WHOLE_ARC * loop.settings.n_rays
+    ok = columns["quality"] == "ok"
+    free = columns["radius_px"][ok & whole & (frames < loop.impact_frame)]
     if free.size >= 2:
         radius = float(free.mean())
         sem = float(free.std(ddof=1)) / math.sqrt(free.size)

@@ -12,9 +12,12 @@ one for at least ``READ_AHEAD_MIN_GAP_S`` before asking for the next (the tracke
 ``AHEAD_FRAMES`` frames (at most ``READ_AHEAD_BYTES``) are decoded ahead on a worker thread
 (OpenCV releases the GIL while decoding), so the consumer's work on frame i overlaps the decode
 of the frames after it, and a consumer that stops leaves at most that many frames decoded for
-nothing. A consumer that only reads gains nothing from it and would pay the hand-over between
-the threads, so it is not done for it. :meth:`VideoSource.prefetch` starts it before a pause
-(the tracker's background model), so the frames after the pause are ready.
+nothing (the tracker's ``prefetch(len(src))`` at its stop skips the reads not yet started).
+A consumer that only reads gains nothing from decoding ahead and would pay the hand-over
+between the threads, so it is not done for it, nor in a process that may run on one core only
+(its CPU affinity): the thread would only take turns with the consumer.
+:meth:`VideoSource.prefetch` starts it before a pause (the tracker's background model), so the
+frames after the pause are ready.
 
 Opening costs a header read and one decoded frame where the file vouches for its frame count:
 an AVI whose RIFF chunks end exactly at the end of the file (:func:`_whole_riff`) was closed
@@ -68,15 +71,16 @@ READ_AHEAD_MIN_GAP_S = 100e-6
 #: frames).
 READ_AHEAD_BYTES = 8 * 2**20
 #: Frames decoded ahead of the last one handed out to a consumer working between frames, and
-#: after a :meth:`VideoSource.prefetch` hint (within ``READ_AHEAD_BYTES``): the decoder stays
-#: ahead of a consumer slower than it, and a consumer that stops (the tracker at rest, after a
-#: rupture, ...) leaves at most this many frames decoded for nothing. A trade-off: 2 frames
-#: ahead leave almost none decoded past the tracker's stop, but cannot fill the tracker's pause
-#: for its background model, and tracking every frame of an MJPEG AVI then took 2.05x the
-#: decode-only time against 1.20x with 64 (benchmarks/tracking_speed.py, the old and the new
-#: code back to back in one quiet run); 64 frames ahead cost up to 64 frames decoded past the
-#: stop (16 on average on sample_videos), on the other core.
-AHEAD_FRAMES = 64
+#: after a :meth:`VideoSource.prefetch` hint (within ``READ_AHEAD_BYTES``): the window moves
+#: on with every frame the consumer takes, so the decoder stays ahead of a consumer slower
+#: than it, and a consumer that stops (the tracker at rest, after a rupture, ...) leaves at most
+#: this many frames decoded for nothing; one that says so (``prefetch(len(src))``, the tracker
+#: at its stop) has the reads not yet started skipped. A trade-off: 2 frames ahead cannot fill
+#: the tracker's pause for its background model (tracking every frame of an MJPEG AVI took
+#: 2.05x the decode-only time against 1.20x with 64, benchmarks/tracking_speed.py in one quiet
+#: run), 64 frames ahead decoded 16.6 frames per drop past the tracker's stop on sample_videos
+#: (66.6 decoded for 50.0 asked), a third of its decoding; 8 decode 7.6 past it.
+AHEAD_FRAMES = 8
 #: First bytes of each container (FFmpeg would happily read a PNG renamed to .avi).
 _SIGNATURES = {
     ".avi": ("RIFF....AVI ", lambda head: head[:4] == b"RIFF" and head[8:12] == b"AVI "),
@@ -259,10 +263,14 @@ class VideoSource(FrameSource):
 
     def prefetch(self, start: int) -> None:
         """Start decoding frames ``start``, ``start + 1``, ... ahead on the worker thread when
-        the decoder stands at ``start`` (nothing otherwise: a hint never makes it seek)."""
+        the decoder stands at ``start`` (nothing otherwise: a hint never makes it seek);
+        ``start >= len(self)`` (no frame will be asked for) skips the reads ahead not yet
+        started."""
         self._after_fork()
         with self._lock:
-            if self._cap is not None and self._next <= start <= self._next + self._queued():
+            if start >= self._n_frames:
+                self._stop_ahead()
+            elif self._cap is not None and self._next <= start <= self._next + self._queued():
                 self._last_read = start - 1
                 self._queue_ahead()
 
@@ -291,8 +299,9 @@ class VideoSource(FrameSource):
     def _queue_ahead(self) -> None:
         """Ask for the frames after the last one asked for, up to ``AHEAD_FRAMES`` ahead of the
         decoder's position (at most ``READ_AHEAD_BYTES``; nothing while the position is
-        unknown, or with decoding ahead switched off)."""
-        if self._next < 0 or not _DECODE_AHEAD:
+        unknown, with decoding ahead switched off, or on one core: the thread would only take
+        turns with the consumer and cost it the hand-overs)."""
+        if self._next < 0 or not _DECODE_AHEAD or not _second_core():
             return
         if self._ahead is None:
             self._ahead = _DecodeAhead(self._cap)
@@ -385,6 +394,13 @@ def set_decode_ahead(enabled: bool) -> None:
     """
     global _DECODE_AHEAD
     _DECODE_AHEAD = bool(enabled)
+
+
+def _second_core() -> bool:
+    """This process may run on more than one CPU (its affinity; the CPU count where the
+    platform has none)."""
+    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
+    return len(cpus) > 1
 
 
 def _capture(path: Path) -> cv2.VideoCapture:

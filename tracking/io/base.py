@@ -132,12 +132,13 @@ class FrameSource(ABC):
 
         A source that must decode (a video) may start decoding them on a worker thread while
         the caller does other work; the default does nothing. Frames are still handed out only
-        when asked for, so the hint never changes what is read.
+        when asked for, so the hint never changes what is read. ``start >= len(self)`` says
+        that no frame will be asked for any more (a tracker that stopped): decoding ahead stops.
 
         Parameters
         ----------
         start : int
-            The next frame the caller will ask for.
+            The next frame the caller will ask for; ``len(self)`` or more for none.
         """
 
     def close(self) -> None:
