@@ -61,8 +61,8 @@ def test_a_consumer_that_stops_leaves_at_most_the_frames_decoded_ahead(tmp_path:
         time.sleep(5e-4)  # works between frames: the reader decodes ahead
     time.sleep(0.05)  # time for the decode-ahead thread to run as far as it may
     source.close()
-    # frames 0-19 (frame 0 once more: the count left the decoder at the end, it restarts at 0)
-    assert 20 <= captures[0].decoded - opened <= 20 + AHEAD_FRAMES
+    # frames 1-19 (frame 0 was decoded at the open, and the decoder stayed after it)
+    assert 19 <= captures[0].decoded - opened <= 19 + AHEAD_FRAMES
 
 
 def test_the_tracker_gets_all_but_two_of_the_frames_decoded(captures) -> None:
@@ -73,3 +73,40 @@ def test_the_tracker_gets_all_but_two_of_the_frames_decoded(captures) -> None:
         time.sleep(0.05)
     assert meta.n_decoded < len(rec.frames) / 2  # it did stop early
     assert meta.n_decoded <= captures[0].decoded - opened <= meta.n_decoded + AHEAD_FRAMES
+
+
+def test_a_whole_avi_opens_with_one_decoded_frame_a_truncated_one_is_counted(tmp_path: Path, captures) -> None:
+    path = write_video(tmp_path / "rec.avi", make_frames(30, (48, 64)), "MJPG")
+    assert opencv_reader._whole_riff(path)
+    with open_frames(path) as source:
+        assert len(source) == 30 and captures[-1].decoded == 1  # frame 0: no count at the end
+    data = path.read_bytes()
+    for cut in (1, 2, 100, len(data) // 2):
+        short = tmp_path / f"cut{cut}.avi"
+        short.write_bytes(data[:-cut])
+        assert not opencv_reader._whole_riff(short), cut  # these are counted by decoding
+
+
+def test_the_tracker_stopping_skips_the_reads_ahead_not_started(tmp_path: Path, captures) -> None:
+    path = write_video(tmp_path / "rec.avi", make_frames(60, (48, 64)), 0)
+    source = open_frames(path)
+    for index in range(5):
+        source[index]
+        time.sleep(5e-4)  # works between frames: the reader decodes ahead
+    source.prefetch(len(source))  # what the tracker says at its stop: no frame any more
+    assert source._queued() == 0
+    decoded = captures[0].decoded
+    time.sleep(0.05)
+    assert captures[0].decoded == decoded  # nothing decoded after the stop
+    source.close()
+
+
+def test_one_core_decodes_nothing_ahead(tmp_path: Path, captures, monkeypatch) -> None:
+    monkeypatch.setattr(opencv_reader, "_second_core", lambda: False)
+    path = write_video(tmp_path / "rec.avi", make_frames(30, (48, 64)), 0)
+    with open_frames(path) as source:
+        for index in range(10):
+            source[index]
+            time.sleep(5e-4)
+            assert source._queued() == 0
+    assert captures[0].decoded == 10  # frame 0 at the open, then 1-9 as asked

@@ -7,7 +7,7 @@ import pytest
 from scipy.ndimage import gaussian_filter
 
 from tracking.errors import TrackFailure
-from tracking.scene import Background, estimate_background, find_scene_lines
+from tracking.scene import Background, estimate_background, find_scene_lines, sorted_median
 
 
 def _scene(rows=256, cols=200, wall=230.3, surface=214.6, tilt=0.0, ss=8):
@@ -76,3 +76,11 @@ def test_bad_input():
     flat = Background(np.full((128, 128), 200.0, np.float32), 1.0, 1)
     with pytest.raises(TrackFailure, match="no wall found"):
         find_scene_lines(flat)
+
+
+@pytest.mark.parametrize("shape", [(1,), (7,), (8,), (64, 33), (3, 4, 5)])
+@pytest.mark.parametrize("axis", [None, -1, 0])
+def test_sorted_median_is_numpys_median(shape, axis) -> None:
+    # the sort along an axis and the partition of all values (axis=None): numpy's numbers
+    values = np.random.default_rng(len(shape)).random(shape).astype(np.float32)
+    np.testing.assert_array_equal(sorted_median(values, axis=axis), np.median(values, axis=axis).astype(np.float32))
