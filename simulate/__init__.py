@@ -32,3 +32,15 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(
         "errors": ["ParamFileError", "SimulationError"],
     },
 )
+__all__ += ["NATIVE"]
+
+try:  # the simulator's compiled step loop (setup.py builds it where a C compiler is found)
+    from simulate import _dopri
+except ImportError:
+    _dopri = None
+
+#: Whether the simulator runs its compiled step loop and accelerations (simulate/_dopri.c).
+#: False where the extension was not built (no C compiler at install): simulate/stepper.py and
+#: simulate/fused_rhs.py then run their Python reference code, the same results bit for bit,
+#: 1.5-2x slower per impact.
+NATIVE: bool = _dopri is not None

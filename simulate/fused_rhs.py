@@ -6,6 +6,12 @@ of them per right-hand side evaluation costs 3-6 µs in Python; the closures her
 the same sums in one function with the constants bound (0.5-1.5 µs). They are the same
 formulas, rearranged for floats; ``tests/test_simulate/test_sim_fused.py`` checks that they
 agree with the sum of the per-force functions to rounding on every segment.
+
+Where the compiled part was built (:data:`simulate.stepper.NATIVE`), each closure is handed
+out as its compiled twin, ``simulate._dopri.Acceleration``, built from the same constants:
+the same operations in C, bit-identical results (``tests/test_simulate/test_sim_native.py``),
+evaluated by the compiled step loop without a Python call. The closures stay the reference and
+the fallback.
 """
 
 from __future__ import annotations
@@ -15,23 +21,38 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from simulate.stepper import _dopri
+
 if TYPE_CHECKING:
     from simulate.phases import ImpactSetup, SegmentSpec
 
 Acceleration = Callable[[float, float], float]
 
 
-def fused_acceleration(setup: ImpactSetup, segment: SegmentSpec) -> Acceleration:
-    """a(y, v) of the segment in one closure (m/s^2); y is the segment's local position."""
+def fused_acceleration(setup: ImpactSetup, segment: SegmentSpec, *,
+                       compiled: bool = _dopri is not None) -> Acceleration:
+    """a(y, v) of the segment in one closure (m/s^2); y is the segment's local position.
+
+    ``compiled``: hand out the closure's compiled twin (where it was built; the default).
+    """
     active = _active(setup.active_forces, segment.forces)  # (as setup.enabled, at once)
     m, g = setup.mass_kg, setup.params.gravity_m_s2
     inv_m = 1.0 / m
     weight = m * g if "gravity" in active else 0.0
     if segment.phase == "contact":
-        return _contact(setup, segment, active, weight, inv_m)
-    if segment.phase == "bridge":
-        return _bridge(setup, active, weight, inv_m)
-    return _film(setup, segment, active, weight, inv_m)
+        kind, constants, closure = _contact(setup, segment, active, weight, inv_m)
+    elif segment.phase == "bridge":
+        kind, constants, closure = _bridge(setup, active, weight, inv_m)
+    else:
+        kind, constants, closure = _film(setup, segment, active, weight, inv_m)
+    if compiled and _dopri is not None:
+        return _dopri.Acceleration(kind, constants)
+    return closure
+
+
+#: a closure's kind, the constants it binds (in the order of simulate/_dopri.c's kinds) and
+#: the closure
+Fused = tuple[str, tuple[float, ...], Acceleration]
 
 
 @functools.lru_cache(maxsize=256)
@@ -41,12 +62,13 @@ def _active(enabled: frozenset[str], forces: tuple[str, ...]) -> frozenset[str]:
 
 
 def _contact(setup: ImpactSetup, segment: SegmentSpec, active: frozenset[str], weight: float,
-             inv_m: float) -> Acceleration:
+             inv_m: float) -> Fused:
     k = setup.stiffness_n_m1_5 * inv_m if "contact_elastic" in active else 0.0
     c = setup.damping_n_s_m1_25 * inv_m if "contact_damping" in active else 0.0
     liquid = active & {"buoyancy", "drag"}
     if liquid:  # wet contact: the film's buoyancy and drag act on as well
-        film = _film(setup, segment, liquid | (active & {"gravity"}), weight, inv_m)
+        _, film_constants, film = _film(setup, segment, liquid | (active & {"gravity"}), weight,
+                                        inv_m)
         buoy, drag = _film_constants(setup, liquid)
         r = setup.radius_m
         two_r, three_r, x0 = 2.0 * r, 3.0 * r, setup.origin_m(segment)
@@ -70,7 +92,8 @@ def _contact(setup: ImpactSetup, segment: SegmentSpec, active: frozenset[str], w
             q = y**0.25
             return weight_m - liquid - (k * y * q + c * v) * q
 
-        return wet
+        return "wet", film_constants + (x0, r, two_r, three_r, drag_a, drag_b, buoy_m, drag_m,
+                                        drag_equator, weight_m, k, c), wet
     gravity_accel = weight * inv_m
 
     def dry(y: float, v: float) -> float:
@@ -79,11 +102,10 @@ def _contact(setup: ImpactSetup, segment: SegmentSpec, active: frozenset[str], w
         q = y**0.25
         return gravity_accel - (k * y * q + c * v) * q
 
-    return dry
+    return "contact", (gravity_accel, k, c), dry
 
 
-def _bridge(setup: ImpactSetup, active: frozenset[str], weight: float,
-            inv_m: float) -> Acceleration:
+def _bridge(setup: ImpactSetup, active: frozenset[str], weight: float, inv_m: float) -> Fused:
     geo = setup.bridge
     assert geo is not None
     liq = setup.params.liquid
@@ -97,14 +119,14 @@ def _bridge(setup: ImpactSetup, active: frozenset[str], weight: float,
     h_s, edge = setup.layer_m, geo.edge_rise_m
     if "capillary_pressure" not in active:
         if not viscous:
-            return lambda y, v: const * inv_m
+            return "constant", (const, inv_m), lambda y, v: const * inv_m
 
         def stretched(y: float, v: float) -> float:
             gap = h_s - y  # the granule-wall gap D = h_s + s, s = -y
             shape = edge / (gap + edge)  # 1 - D/H
             return (const - viscous * v / gap * shape * shape) * inv_m
 
-        return stretched
+        return "stretched", (h_s, edge, const, viscous, inv_m), stretched
     a, th, r = geo.wetted_angle_rad, geo.contact_angle_rad, geo.radius_m
     offset = r * (1.0 - math.cos(a))
     inv_den = 1.0 / (math.cos(th + a) + math.cos(geo.film_angle_rad))
@@ -119,7 +141,8 @@ def _bridge(setup: ImpactSetup, active: frozenset[str], weight: float,
         return (const + pressure * (1.0 / r1 - 1.0 / r2)
                 - viscous * v / gap * shape * shape) * inv_m
 
-    return acc
+    return "capillary", (offset, inv_den, wetted, shrink, h_s, edge, const, pressure, viscous,
+                         inv_m), acc
 
 
 def _film_constants(setup: ImpactSetup,
@@ -141,7 +164,7 @@ def _film_constants(setup: ImpactSetup,
 
 
 def _film(setup: ImpactSetup, segment: SegmentSpec, active: frozenset[str], weight: float,
-          inv_m: float) -> Acceleration:
+          inv_m: float) -> Fused:
     p = setup.params
     liq = p.liquid
     r = setup.radius_m
@@ -183,4 +206,5 @@ def _film(setup: ImpactSetup, segment: SegmentSpec, active: frozenset[str], weig
             total -= buoy_full
         return total - drag_equator * drag
 
-    return acc
+    return "film", (origin, weight_m, lub_m, tension_m, buoy_m, drag_m, drag_a, drag_b, inv_r,
+                    two_r, three_r, r, sin_t, cos_t, buoy_full, drag_equator), acc

@@ -10,6 +10,13 @@ position events and events with a slope, the Illinois method for the others). Te
 events only: a segment ends at the first event, and the driver (:mod:`simulate.integrate`)
 starts the next one. Position events cost one comparison a step however many there are
 (the window of the nearest levels around y); the others one call each.
+
+The step loop, the step, the dense coefficients and the location of a position event run
+compiled where simulate/_dopri.c was built (:data:`NATIVE`): the same floating-point
+operations in the same order, bit-identical results; the Python functions here
+(:data:`REFERENCE`) stay the reference and the fallback. With the compiled accelerations of
+:mod:`simulate.fused_rhs` a step then makes no Python call but the step bound's and the
+non-position events'.
 """
 
 from __future__ import annotations
@@ -20,6 +27,11 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+
+try:  # the compiled step loop (setup.py builds it where a C compiler is found)
+    from simulate import _dopri
+except ImportError:
+    _dopri = None
 
 # Dormand-Prince 5(4) tableau (as scipy.integrate.RK45)
 C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -225,8 +237,7 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
         finite at the start).
     """
     run = SegmentRun(t_origin=t0)
-    t, y, v = 0.0, y0, v0  # t: time since the segment's start
-    t_stop -= t0
+    y, v = y0, v0
     a1 = acc(y, v)
     run.nfev = 1
     # Position events (``y_level``) are tested on y alone: a step crosses none of them
@@ -253,29 +264,66 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
     if estimate_first_step:
         first_step = _initial_step(acc, y, v, a1, rtol, atol_y, atol_v, first_step)
         run.nfev += 1
-    h = first_step
+    # t: time since the segment's start
+    status, tries_left, t, y, v, a1, h, hit, ky, kv, y_new, v_new = _loop(
+        acc, step_bound, others, levels, g_old, _first_event, events, run.steps, t_stop - t0,
+        y, v, a1, first_step, rtol, atol_y, atol_v, max_steps, _ROOT_FLOOR, lo, hi, grazing)
+    if hit is not None:
+        _count(run, max_steps - tries_left, len(run.steps) + 1)
+        return _end_at_event(run, acc, events, hit, t, y, v, a1, h, ky, kv, y_new, v_new)
+    run.status = status
+    _count(run, max_steps - tries_left, len(run.steps))
+    run.tau_end, run.y_end, run.v_end = t, y, v
+    return run
+
+
+#: the result of a step loop: (status, steps left, t, y, v, a at (y, v), h, the event hit and
+#: the stages and end state of its step (None, None, None, nan, nan when no event was hit))
+LoopResult = tuple[str, int, float, float, float, float, float, tuple | None,
+                   tuple[float, ...] | None, tuple[float, ...] | None, float, float]
+
+
+def _step_loop(acc: Acceleration, step_bound: Callable[[float, float], float] | None,
+               others: list[tuple[int, Callable[[float, float], float], int]],
+               levels: list[tuple[int, float, int]], g_old: list[float],
+               first_event: Callable[..., tuple | None], events: Sequence[Event],
+               steps: list[tuple[float, ...]], t_stop: float, y: float, v: float, a1: float,
+               h: float, rtol: float, atol_y: float, atol_v: float, tries_left: int,
+               root_floor: float, lo: float, hi: float, grazing: bool) -> LoopResult:
+    """The step loop of :func:`integrate_segment`: steps from τ = 0 until an event, t_stop
+    (s, from the segment's start) or ``tries_left`` steps tried.
+
+    The reference of its compiled twin ``simulate._dopri.step_loop`` (the same arguments,
+    operations and result, bit for bit; :data:`NATIVE` says which one runs). Accepted steps
+    are appended to ``steps``; ``g_old`` holds the non-position events' values at the step
+    start (``others``: (index in ``events``, g, direction)); ``levels``: the position events
+    (index, y_level, direction) with their window (lo, hi) around y; ``a1``: acc(y, v);
+    ``h``: the first step (s); ``root_floor``: :data:`_ROOT_FLOOR`; ``grazing``: some event
+    is a ``graze`` event. A step that crosses an event (or may graze one) is handed to
+    ``first_event`` (:func:`_first_event`); if it finds one, the loop returns with its answer.
+    """
+    t = 0.0
     rejected_last = False
-    h_prev, root_prev = 0.0, _ROOT_FLOOR  # root_prev: err_prev^0.2 of the last accepted step
+    h_prev, root_prev = 0.0, root_floor  # root_prev: err_prev^0.2 of the last accepted step
     # the hot loop: the tableau, counters and the per-step bookkeeping in locals, and no
     # builtin calls on the way of a step that crosses no event (they cost as much as the
     # arithmetic)
     (a21, a31, a32, a41, a42, a43, a51, a52, a53, a54, a61, a62, a63, a64, a65,
      b1, b3, b4, b5, b6, e1, e3, e4, e5, e6, e7) = _TABLEAU
-    tries_left = max_steps
-    store = run.steps.append
+    store = steps.append
     isfinite = math.isfinite
     ay = y if y >= 0.0 else -y  # |y| and |v| at the step start (the error's scale)
     av = v if v >= 0.0 else -v
     while True:
         if tries_left <= 0:
-            run.status = "step_limit"
+            status = "step_limit"
             break
         left = t_stop - t
         if left <= 0.0:  # (t >= t_stop: a difference of floats is 0 only when they are equal)
-            run.status = "time_limit"
+            status = "time_limit"
             break
         if h < 1e-14 * t or h < 1e-300:  # the clock would no longer advance
-            run.status = "failed"
+            status = "failed"
             break
         if h > left:
             h = left
@@ -336,11 +384,9 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
                 g_old[i] = y - level
             ky = (v, v3, v4, v5, v6, v_new)
             kv = (a1, k3v, k4v, k5v, k6v, a7)
-            hit = _first_event(events, g_old, y, v, h, ky, kv, y_new, v_new)
+            hit = first_event(events, g_old, y, v, h, ky, kv, y_new, v_new)
             if hit is not None:
-                _count(run, max_steps - tries_left, len(run.steps) + 1)
-                return _end_at_event(run, acc, events, hit, t, y, v, a1, h, ky, kv, y_new,
-                                     v_new)
+                return "event", tries_left, t, y, v, a1, h, hit, ky, kv, y_new, v_new
         store((t, h, y, v, v, v3, v4, v5, v6, v_new, a1, k3v, k4v, k5v, k6v, a7))
         # step control: the standard factor, and Gustafsson's predictive one (as in Hairer's
         # RADAU5), whichever is smaller; the latter follows a step size that keeps
@@ -357,16 +403,14 @@ def integrate_segment(acc: Acceleration, t0: float, y0: float, v0: float, *,
                 factor = predictive
         if factor < MIN_FACTOR:
             factor = MIN_FACTOR
-        h_prev, root_prev = h, (1.0 / inv_root if err2_c > 1e-8 else _ROOT_FLOOR)
+        h_prev, root_prev = h, (1.0 / inv_root if err2_c > 1e-8 else root_floor)
         if rejected_last:
             if factor > 1.0:
                 factor = 1.0
             rejected_last = False
         t, y, v, a1, ay, av = t + h, y_new, v_new, a7, ay_new, av_new
         h *= factor
-    _count(run, max_steps - tries_left, len(run.steps))
-    run.tau_end, run.y_end, run.v_end = t, y, v
-    return run
+    return status, tries_left, t, y, v, a1, h, None, None, None, math.nan, math.nan
 
 
 def _level_window(levels: Sequence[tuple[int, float, int]], y: float) -> tuple[float, float]:
@@ -713,3 +757,18 @@ def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float
     if qy is None:
         qy, qv = _dense_coefficients(ky), _dense_coefficients(kv)
     return (*best, (qy, qv))  # type: ignore[return-value]
+
+
+#: The Python reference of each function of this module that runs compiled where
+#: simulate/_dopri.c was built (the same operations in C: bit-identical results,
+#: tests/test_simulate/test_sim_native.py).
+REFERENCE = {"_loop": _step_loop, "_dp_step": _dp_step,
+             "_dense_coefficients": _dense_coefficients, "locate_level": locate_level}
+#: Whether they run compiled. False where the extension was not built (no C compiler at
+#: install): the Python code then runs, the same results, 1.5-2x slower per impact.
+NATIVE: bool = _dopri is not None
+#: the step loop :func:`integrate_segment` runs
+_loop = _step_loop
+if _dopri is not None:
+    _loop, _dp_step = _dopri.step_loop, _dopri.dp_step
+    _dense_coefficients, locate_level = _dopri.dense_coefficients, _dopri.locate_level

@@ -1,4 +1,4 @@
-"""The Dormand-Prince stepper's event handling against exact solutions.
+"""The Dormand-Prince stepper's event handling against exact solutions (compiled and Python).
 
 A harmonic oscillator y'' = -ω² y, y(0) = 0, y'(0) = A ω has y = A sin ωt: the time it
 reaches a level b < A is asin(b / A) / ω exactly. And the end of contact of a dry impact.
@@ -15,6 +15,10 @@ from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 from simulate.phases import SEGMENTS, build_setup, exit_events
 from simulate.stepper import Event, integrate_segment
+from test_sim_native import each_code  # noqa: F401 (the fixture)
+
+#: every test here runs on the compiled stepper and on its Python reference
+pytestmark = pytest.mark.usefixtures("each_code")
 
 OMEGA, AMPLITUDE, LEVEL = 2.0 * math.pi * 1e3, 1e-3, 0.6e-3
 T_EXACT = math.asin(LEVEL / AMPLITUDE) / OMEGA

@@ -22,6 +22,10 @@ from simulate import stepper as S
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 from simulate.stepper import Event, SegmentRun, dense_increment, integrate_segment
+from test_sim_native import each_code  # noqa: F401 (the fixture)
+
+#: every test here runs on the compiled stepper and on its Python reference
+pytestmark = pytest.mark.usefixtures("each_code")
 
 # ---------------------------------------------------------------------------------------
 # the tableau as exact rationals, recovered from the module's floats
