@@ -719,19 +719,17 @@ def coarse_find(
         limit = int(max(min(max_row_px, norm.shape[0]), 0))
         small = norm[:limit:stride, ::stride]
     mask = (small < (0.5 if seed_level is None else seed_level)).astype(np.uint8)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    if n < 2:
+    blob = _largest_component(mask)
+    if blob is None:
         return None
-    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     if seed_level is not None:
-        blob = labels == best
         half = 0.5 * (1.0 + float(small[blob].min()))
-        core = (blob & (small < half)).astype(np.uint8)
-        n, _, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=8)
-        if n < 2:
+        blob = _largest_component((blob & (small < half)).astype(np.uint8))
+        if blob is None:
             return None
-        best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    x0, y0, bw, bh, _ = stats[best]
+    rows, cols = np.nonzero(blob)
+    y0, x0 = int(rows.min()), int(cols.min())
+    bh, bw = int(rows.max()) - y0 + 1, int(cols.max()) - x0 + 1
     if bw < 3 or bh < 3:
         return None
     width, height = stride * bw, stride * bh
@@ -750,6 +748,17 @@ def coarse_find(
         # A blob cut by the search limit (the surface) is taller than its visible part.
         row = stride * y0 + radius
     return float(row), float(col), float(radius)
+
+
+def _largest_component(mask: np.ndarray) -> np.ndarray | None:
+    """The largest 8-connected set of a uint8 mask's nonzero pixels (the lowest label of those
+    of equal size, as OpenCV numbers them), as a boolean image; None if the mask is empty.
+    The labels alone and their sizes by counting: connectedComponentsWithStats took 5x longer
+    on the coarse search's 64 x 128 px."""
+    n, labels = cv2.connectedComponents(mask, connectivity=8)
+    if n < 2:
+        return None
+    return labels == 1 + int(np.argmax(np.bincount(labels.ravel(), minlength=n)[1:]))
 
 
 def _radius_from_chord(chord_px: float, depth_px: float) -> float:
