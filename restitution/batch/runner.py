@@ -11,13 +11,14 @@ it with what finished committed (docs/reliability.md).
 from __future__ import annotations
 
 import logging
+import pickle
 import signal
 import time
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
 import pandas as pd
@@ -433,27 +434,47 @@ def _write_tables(folder: Path, drops: pd.DataFrame) -> bool:
     return True
 
 
+#: rows of the drops table laid out into a DataFrame at a time when the run ends (the rows
+#: themselves wait on disk, in the run's row journal)
+TABLE_CHUNK_ROWS = 2000
+#: the run's row journal in its staging folder: every finished row, pickled, in the order they came
+ROW_JOURNAL = "rows.pickles"
+
+
 @dataclass
 class _Run:
-    """One run's bookkeeping: for each recording (by index) its row and the folder its files
-    are in now (DIR for results committed earlier, a staging folder otherwise)."""
+    """One run's bookkeeping: for each recording (by index) where its row is in the row journal,
+    the per-drop files it names and the folder they are in now (DIR for results committed
+    earlier, a staging folder otherwise).
+
+    The rows themselves are not kept in memory: each is appended to ``<stage>/rows.pickles``
+    as it finishes (pickled: the table read back is the one the rows make, to the bit) and read
+    back in chunks of :data:`TABLE_CHUNK_ROWS` to lay out the drops table, so a run of 10,000
+    recordings holds a few numbers per recording while it works, not 10,000 rows.
+    """
 
     out: Path
     stage: Path
     names: list[str]
     keys: list[str]
-    rows: dict[int, dict[str, Any]] = field(default_factory=dict)
+    offsets: dict[int, int] = field(default_factory=dict)
+    files: dict[int, list[str]] = field(default_factory=dict)
     roots: dict[int, Path] = field(default_factory=dict)
+    conditions: set[str] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        self.stage.mkdir(parents=True, exist_ok=True)
+        self._journal = open(self.stage / ROW_JOURNAL, "ab")  # noqa: SIM115 (closed by close())
 
     def take_earlier(self, figures: bool) -> None:
         """Results of earlier runs with the same inputs: staged by a run that was stopped
         before its commit (newest first), or committed."""
-        staged = sorted((self.out / STAGING_DIR).iterdir(), reverse=True)
+        staged = sorted(p for p in (self.out / STAGING_DIR).iterdir() if p != self.stage)[::-1]
         for i, (name, key) in enumerate(zip(self.names, self.keys)):
             for root in (*staged, self.out):
                 row = load_cached_row(root, name, key)
                 if row is not None and _outputs_exist(root, row, figures):
-                    self.rows[i], self.roots[i] = row, root
+                    self._keep(i, row, root)
                     break
 
     def finish(self, i: int, row: dict[str, Any]) -> None:
@@ -462,18 +483,54 @@ class _Run:
         redone), never leaves a row in drops.csv without its cache entry."""
         if row["status"] == "ok":
             store_cached_row(self.stage, self.names[i], self.keys[i], row)
-        self.rows[i], self.roots[i] = row, self.stage
+        self._keep(i, row, self.stage)
+
+    def _keep(self, i: int, row: dict[str, Any], root: Path) -> None:
+        self.offsets[i] = self._journal.tell()
+        pickle.dump(row, self._journal, protocol=pickle.HIGHEST_PROTOCOL)
+        self._journal.flush()
+        self.files[i], self.roots[i] = _row_files(row), root
+        self.conditions.update(row.get(CONDITIONS_KEY, {}))
+
+    def close(self) -> None:
+        """Close the row journal (before the commit removes the staging folder)."""
+        self._journal.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def drops(self) -> tuple[pd.DataFrame, list[str]]:
+        """The drops table of every row kept (by recording index) and its condition columns,
+        as :func:`drops_table` of all rows at once lays it out."""
+        self._journal.flush()
+        done = sorted(self.offsets)
+        if not done:
+            return drops_table([])
+        conditions = sorted(self.conditions)
+        layout = tables.DROPS.layout(conditions)
+        with open(self.stage / ROW_JOURNAL, "rb") as journal:
+            def row(i: int) -> dict[str, Any]:
+                journal.seek(self.offsets[i])
+                return pickle.load(journal)
+
+            chunks = [drops_table([row(i) for i in done[k:k + TABLE_CHUNK_ROWS]])[0].reindex(columns=layout)
+                      for k in range(0, len(done), TABLE_CHUNK_ROWS)]
+        return (chunks[0] if len(chunks) == 1 else pd.concat(chunks, ignore_index=True)), conditions
 
     def commit(self, drops: pd.DataFrame, run_info: dict[str, Any]) -> None:
         """Swap every result taken from a staging folder, and the tables, into DIR."""
+        self.close()
         out, moves, deletions = self.out, [], []
-        for i, row in self.rows.items():
+        for i, names in self.files.items():
             root, name = self.roots[i], self.names[i]
             if root == out:
                 continue
-            files = [f for f in _row_files(row) if (root / f).is_file()]
+            files = [f for f in names if (root / f).is_file()]
             moves += [(root / f, out / f) for f in files]
-            if row["status"] == "ok":
+            if cache_path(root, name).is_file():
                 moves.append((cache_path(root, name), cache_path(out, name)))
             kept = {out / f for f in files}
             deletions += [p for p in per_drop_files(out, name) if p not in kept]
@@ -554,53 +611,53 @@ def process_recordings(
         # Figures change no result: a recording is redone for them only when they are asked
         # for and missing (_outputs_exist), not whenever the setting differs.
         result_settings = {k: v for k, v in settings.as_dict().items() if k != "figures"}
-        run = _Run(out, staging_dir(out, new_run_id()), video_names(recordings),
-                   [input_key(p, result_settings) for p in recordings])
-        run.take_earlier(settings.figures)
-        todo = [i for i in range(len(recordings)) if i not in run.rows]
-        stop: BaseException | None = None
-        received: list[int] = []
-        if todo:
-            tasks = [(str(recordings[i]), run.names[i], str(run.stage), settings) for i in todo]
-            visible = [str(out), *(str(recordings[i]) for i in todo)] if scheduler else []
+        with _Run(out, staging_dir(out, new_run_id()), video_names(recordings),
+                  [input_key(p, result_settings) for p in recordings]) as run:
+            run.take_earlier(settings.figures)
+            todo = [i for i in range(len(recordings)) if i not in run.offsets]
+            stop: BaseException | None = None
+            received: list[int] = []
+            if todo:
+                tasks = [(str(recordings[i]), run.names[i], str(run.stage), settings) for i in todo]
+                visible = [str(out), *(str(recordings[i]) for i in todo)] if scheduler else []
 
-            def crashed(j: int, exc: BaseException) -> dict[str, Any]:
-                return _crashed_row(recordings[todo[j]], run.names[todo[j]], exc)
+                def crashed(j: int, exc: BaseException) -> dict[str, Any]:
+                    return _crashed_row(recordings[todo[j]], run.names[todo[j]], exc)
 
-            try:
-                with stop_on_signals() as received, \
-                        open_executor(jobs=jobs, scheduler=scheduler, visible=visible) as executor:
-                    for j, row in run_tasks(process_one, tasks, executor=executor, progress=progress,
-                                            on_error=crashed):
-                        run.finish(todo[j], row)
-            except (KeyboardInterrupt, SchedulerLost) as exc:
-                stop = exc
-        done = sorted(run.rows)
-        drops, conditions = drops_table([run.rows[i] for i in done])
-        failed = drops[drops["status"] != "ok"]
-        result = BatchResult(
-            drops=drops, n_processed=sum(run.roots[i] == run.stage for i in done),
-            n_skipped=sum(run.roots[i] != run.stage for i in done),
-            failures=list(zip(failed["video"], failed["error"])),
-            skipped=[(str(p), why) for p, why in found.skipped], run_id=run.stage.name,
-            n_left=len(recordings) - len(done),
-        )
-        run.commit(drops, {
-            "run_id": result.run_id,
-            "complete": stop is None,
-            "stopped_by": _stop_reason(stop, received),
-            "wetimpact_version": package_version(),
-            "versions": _versions(),
-            "settings": settings.as_dict(),
-            "jobs": jobs,
-            "scheduler": scheduler,
-            "inputs": [str(p) for p in paths],
-            "recordings": [str(p) for p in recordings],
-            "recordings_left": [str(recordings[i]) for i in range(len(recordings)) if i not in run.rows],
-            "skipped_inputs": [list(entry) for entry in result.skipped],
-            "condition_columns": conditions,
-            "native": tracking.NATIVE,  # the compiled tracker loops ran (else their NumPy twins)
-        })
+                try:
+                    with stop_on_signals() as received, \
+                            open_executor(jobs=jobs, scheduler=scheduler, visible=visible) as executor:
+                        for j, row in run_tasks(process_one, tasks, executor=executor, progress=progress,
+                                                on_error=crashed):
+                            run.finish(todo[j], row)
+                except (KeyboardInterrupt, SchedulerLost) as exc:
+                    stop = exc
+            done = sorted(run.offsets)
+            drops, conditions = run.drops()
+            failed = drops[drops["status"] != "ok"]
+            result = BatchResult(
+                drops=drops, n_processed=sum(run.roots[i] == run.stage for i in done),
+                n_skipped=sum(run.roots[i] != run.stage for i in done),
+                failures=list(zip(failed["video"], failed["error"])),
+                skipped=[(str(p), why) for p, why in found.skipped], run_id=run.stage.name,
+                n_left=len(recordings) - len(done),
+            )
+            run.commit(drops, {
+                "run_id": result.run_id,
+                "complete": stop is None,
+                "stopped_by": _stop_reason(stop, received),
+                "wetimpact_version": package_version(),
+                "versions": _versions(),
+                "settings": settings.as_dict(),
+                "jobs": jobs,
+                "scheduler": scheduler,
+                "inputs": [str(p) for p in paths],
+                "recordings": [str(p) for p in recordings],
+                "recordings_left": [str(recordings[i]) for i in range(len(recordings)) if i not in run.offsets],
+                "skipped_inputs": [list(entry) for entry in result.skipped],
+                "condition_columns": conditions,
+                "native": tracking.NATIVE,  # the compiled tracker loops ran (else their NumPy twins)
+            })
     if isinstance(stop, SchedulerLost):
         raise BatchIncomplete(str(stop), result) from stop
     if stop is not None:

@@ -115,20 +115,22 @@ def save_velocity_curve(kin: Kinematics, fit: ImpactFit, path: Path, *, title: s
 
 def key_frames(track: pd.DataFrame, fit: ImpactFit) -> list[int]:
     """Positions in ``track`` of the frames worth seeing: approach, contact, deepest, rupture, rebound."""
-    ok = track[track["quality"] != "lost"]
-    if ok.empty:
+    seen = np.flatnonzero(track["quality"].to_numpy() != "lost")
+    if seen.size == 0:
         return []
-    t = ok["t_s"].to_numpy()
-    picks = [int(ok.index[0])]
+    labels = track.index.to_numpy()[seen]
+    t = track["t_s"].to_numpy(float)[seen]
+    picks = [int(labels[0])]
     for instant in (fit.t_contact_s, fit.t_rupture_s):
         if np.isfinite(instant):
-            picks.append(int(ok.index[np.argmin(np.abs(t - instant))]))
-    picks.append(int(ok["row_px"].idxmax()))
-    bridged = ok.index[ok["bridge"].astype(bool)] if "bridge" in ok.columns else []
-    if len(bridged):
-        picks.append(int(bridged[-1]))  # the last frame with a neck
+            picks.append(int(labels[np.argmin(np.abs(t - instant))]))
+    picks.append(int(labels[np.nanargmax(track["row_px"].to_numpy(float)[seen])]))  # the deepest
+    if "bridge" in track.columns:
+        bridged = labels[track["bridge"].to_numpy()[seen].astype(bool)]
+        if bridged.size:
+            picks.append(int(bridged[-1]))  # the last frame with a neck
     if fit.rebound is not None:
-        picks.append(int(ok.index[np.argmin(np.abs(t - fit.rebound.t_s[-1]))]))
+        picks.append(int(labels[np.argmin(np.abs(t - fit.rebound.t_s[-1]))]))
     return sorted(set(picks))
 
 
@@ -162,15 +164,17 @@ def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit:
     Path
     """
     picks = key_frames(track, fit)
-    tiles = []
-    for i in picks:
+    rows, cols = frames.shape
+    key = overlay_key(cols * max(len(picks), 1), mm_per_px, overlay_items(track.loc[picks], meta))
+    strip = np.zeros((rows + key.shape[0], key.shape[1], 3), np.uint8)  # tiles, then the key under them
+    strip[rows:] = key
+    for k, i in enumerate(picks):
         row = track.loc[i]
-        tile = overlay(frames[int(row["frame"])], row, meta)
-        tiles.append(label(tile, f"f{int(row['frame'])}  t = {1e3 * float(row['t_s']):.2f} ms"))
-    strip = np.hstack(tiles) if tiles else np.zeros((*frames.shape, 3), np.uint8)
-    for k in range(1, len(tiles)):
-        strip[:, k * tiles[0].shape[1]] = 255  # a white line between two frames
-    strip = np.vstack([strip, overlay_key(strip.shape[1], mm_per_px, overlay_items(track.loc[picks], meta))])
+        tile = strip[:rows, k * cols:(k + 1) * cols]
+        tile[:] = overlay(frames[int(row["frame"])], row, meta)
+        label(tile, f"f{int(row['frame'])}  t = {1e3 * float(row['t_s']):.2f} ms")
+        if k:
+            tile[:, 0] = 255  # a white line between two frames
     ok, data = cv2.imencode(".jpg", strip, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY,
                                             cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_444])
     if not ok:

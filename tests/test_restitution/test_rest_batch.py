@@ -117,3 +117,33 @@ def test_dask_scheduler_runs_the_same_tasks(recordings: Path, tmp_path: Path) ->
     assert remote["status"].tolist() == local["status"].tolist()
     np.testing.assert_allclose(remote["e_n"].to_numpy(float), local["e_n"].to_numpy(float), equal_nan=True)
     assert json.loads((tmp_path / "dask" / "run.json").read_text())["scheduler"] == cluster.scheduler_address
+
+
+def test_the_drops_table_from_the_row_journal_is_that_of_the_rows(tmp_path: Path, monkeypatch) -> None:
+    """The run keeps its rows on disk and lays the table out chunk by chunk: the same table (to
+    the CSV byte) as drops_table of every row at once, with condition fields, error rows and
+    cells of mixed types spread over the chunks."""
+    from restitution.batch import runner
+    from restitution.outputs import CONDITIONS_KEY
+
+    monkeypatch.setattr(runner, "TABLE_CHUNK_ROWS", 3)
+    rng = np.random.default_rng(0)
+    rows = []
+    for i in range(11):
+        row = {"video": f"d{i}", "path": f"/r/d{i}.avi", "status": "ok" if i % 4 else "error",
+               "error": "" if i % 4 else f"/r/d{i}.avi: broken", CONDITIONS_KEY: {"operator": ["Anna", 1][i % 2]}}
+        if i % 4:
+            row |= {"e_n": float(rng.uniform()), "n_frames": 50 + i, "stuck": bool(i % 3), "v_impact_m_s": np.inf}
+        if i > 6:
+            row[CONDITIONS_KEY] |= {"layer_thickness_mm": 0.2}
+        rows.append(row)
+    names = [r["video"] for r in rows]
+    with runner._Run(tmp_path, tmp_path / ".staging" / "run", names, ["key"] * len(rows)) as run:
+        for i in (5, 0, 10, 3, 1, 2, 4, 9, 8, 6, 7):  # as the workers finish them
+            run.finish(i, rows[i])
+        drops, conditions = run.drops()
+    expected, expected_conditions = runner.drops_table(rows)
+    assert conditions == expected_conditions == ["layer_thickness_mm", "operator"]
+    assert list(drops.columns) == list(expected.columns)
+    assert drops.to_csv(index=False) == expected.to_csv(index=False)
+    assert {c: str(t) for c, t in drops.dtypes.items()} == {c: str(t) for c, t in expected.dtypes.items()}
