@@ -122,8 +122,8 @@ class LineChart:
                 points = self._px(x[run], y[run])
                 cv2.polylines(self.image, [points], False, colour, thickness, cv2.LINE_AA, SHIFT)
                 if marker:
-                    for point in points:
-                        cv2.circle(self.image, tuple(int(v) for v in point), 2 << SHIFT, colour, -1, cv2.LINE_AA, SHIFT)
+                    for col, row in points.tolist():
+                        cv2.circle(self.image, (col, row), 2 << SHIFT, colour, -1, cv2.LINE_AA, SHIFT)
         if label:
             self._entries.append(_Entry(label, colour, thickness, False, marker))
 
@@ -132,8 +132,9 @@ class LineChart:
         if not (np.isfinite(x) and self.x_lo <= x <= self.x_hi):
             return
         (col, _), = self._px(np.array([x]), np.array([self.y_lo])) >> SHIFT
-        for row in range(self.top, self.bottom, 8):
-            cv2.line(self.image, (int(col), row), (int(col), min(row + 4, self.bottom)), colour, 1, cv2.LINE_AA)
+        dashes = [np.array([[col, row], [col, min(row + 4, self.bottom)]], np.int32)
+                  for row in range(self.top, self.bottom, 8)]
+        cv2.polylines(self.image, dashes, False, colour, 1, cv2.LINE_AA)
         if label:
             self._entries.append(_Entry(label, colour, 1, True, False))
 

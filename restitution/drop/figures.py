@@ -163,13 +163,13 @@ def save_overlay(frames: FrameSource, track: pd.DataFrame, meta: TrackMeta, fit:
     -------
     Path
     """
-    picks = key_frames(track, fit)
+    picked = track.loc[key_frames(track, fit)]
     rows, cols = frames.shape
-    key = overlay_key(cols * max(len(picks), 1), mm_per_px, overlay_items(track.loc[picks], meta))
+    key = overlay_key(cols * max(len(picked), 1), mm_per_px, overlay_items(picked, meta))
     strip = np.zeros((rows + key.shape[0], key.shape[1], 3), np.uint8)  # tiles, then the key under them
     strip[rows:] = key
-    for k, i in enumerate(picks):
-        row = track.loc[i]
+    # each tile's Track row as a mapping (what overlay reads of it; a Series per row is ~0.1 ms)
+    for k, row in enumerate(picked.to_dict("records")):
         tile = strip[:rows, k * cols:(k + 1) * cols]
         tile[:] = overlay(frames[int(row["frame"])], row, meta)
         label(tile, f"f{int(row['frame'])}  t = {1e3 * float(row['t_s']):.2f} ms")

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -401,6 +401,19 @@ class _Columns:
     clean: np.ndarray  # quality "ok"
     moving_freely: np.ndarray  # no bridge, not in the film, not touching the wall
     bridge: np.ndarray
+    _reach: dict[float, int] = field(default_factory=dict, repr=False, compare=False)
+
+    @cached_property
+    def frame_s(self) -> float:
+        """The median frame interval, s (0 with one frame)."""
+        return _median(np.diff(self.t)) if len(self.t) > 1 else 0.0
+
+    def impact_index(self, margin_m: float) -> int:
+        """:func:`_impact_index` of ``x`` at the surface margin ``margin_m`` (kept per margin:
+        the window variants try three)."""
+        if margin_m not in self._reach:
+            self._reach[margin_m] = _impact_index(self.x, margin_m)
+        return self._reach[margin_m]
 
     @classmethod
     def of(cls, table: pd.DataFrame) -> _Columns:
@@ -466,10 +479,10 @@ def _impact_index(x: np.ndarray, margin_m: float) -> int:
 
 
 def _select_windows(kin: Kinematics, cols: _Columns, s: FitSettings) -> _Windows:
-    t, x = cols.t, cols.x
+    t = cols.t
     free = _free(cols, s.surface_margin_m)
     flying = _flying(cols, s.surface_margin_m)
-    first_reach = _impact_index(x, s.surface_margin_m)
+    first_reach = cols.impact_index(s.surface_margin_m)
     approach = np.flatnonzero(free[:first_reach])
     if approach.size == 0:
         raise FitError("no free-fall frames before the impact")
@@ -498,8 +511,7 @@ def _select_windows(kin: Kinematics, cols: _Columns, s: FitSettings) -> _Windows
     settled = rebound[t[rebound] > rupture_t + s.rebound_skip_s]
     if settled.size and _limit(settled, t, s.rebound_window_s).size >= s.min_frames:
         rebound = settled
-    frame_s = _median(np.diff(t)) if len(t) > 1 else 0.0
-    err = max(rupture_err if np.isfinite(rupture_err) else 0.0, s.rupture_lag_frames * frame_s / np.sqrt(3.0))
+    err = max(rupture_err if np.isfinite(rupture_err) else 0.0, s.rupture_lag_frames * cols.frame_s / np.sqrt(3.0))
     return _Windows(approach, _limit(rebound, t, s.rebound_window_s), rupture_t, err, source)
 
 
@@ -613,34 +625,43 @@ def _contact(fit: FlightFit) -> tuple[float, float, float]:
     return tc, speed(fit.params), propagate(speed, fit.params, fit.cov)
 
 
-#: A drop's flight fits by window: (which end is the reference, the window's row indices) -> fit
-_FlightFits = dict[tuple[int, bytes], FlightFit]
+@dataclass
+class _DropFits:
+    """A drop's flight fits so far, by window (which end is the reference, the window's row
+    indices), and the contact of each approach fit (:func:`_contact`): most window variants of
+    :func:`fit_impact` change one of the two windows only, the other is the nominal one."""
+
+    flights: dict[tuple[int, bytes], FlightFit] = field(default_factory=dict)
+    contacts: dict[bytes, tuple[float, float, float]] = field(default_factory=dict)
+
+    def fit(self, cols: _Columns, idx: np.ndarray, ref: int, s: FitSettings, what: str) -> FlightFit:
+        """:func:`fit_flight` of the rows ``idx``, its reference time that of row ``idx[ref]``."""
+        key = (ref, idx.tobytes())
+        fit = self.flights.get(key)
+        if fit is None:
+            t, x, err = _columns(cols, idx)
+            fit = self.flights[key] = fit_flight(t, x, err, t_ref_s=float(t[ref]), settings=s, what=what)
+        return fit
+
+    def contact(self, idx: np.ndarray, approach: FlightFit) -> tuple[float, float, float]:
+        """:func:`_contact` of ``approach``, the fit of the approach window ``idx``."""
+        key = idx.tobytes()
+        if key not in self.contacts:
+            self.contacts[key] = _contact(approach)
+        return self.contacts[key]
 
 
-def _window_fit(fits: _FlightFits, cols: _Columns, idx: np.ndarray, ref: int, s: FitSettings,
-                what: str) -> FlightFit:
-    """:func:`fit_flight` of the rows ``idx``, its reference time that of row ``idx[ref]``; a
-    window already fitted for this drop is taken from ``fits`` (most window variants of
-    :func:`fit_impact` change one of the two windows only: the other is the nominal one)."""
-    key = (ref, idx.tobytes())
-    fit = fits.get(key)
-    if fit is None:
-        t, x, err = _columns(cols, idx)
-        fit = fits[key] = fit_flight(t, x, err, t_ref_s=float(t[ref]), settings=s, what=what)
-    return fit
-
-
-def _fit_once(kin: Kinematics, cols: _Columns, s: FitSettings, fits: _FlightFits,
+def _fit_once(kin: Kinematics, cols: _Columns, s: FitSettings, fits: _DropFits,
               accelerations: bool = True) -> ImpactFit:
     """One fit of the drop with one set of windows (fit_impact repeats it over the variants,
     which need only e_n: ``accelerations`` False skips the prior-free fits). ``fits`` holds
     the drop's flight fits so far (the variants share the gravity prior and outlier rule)."""
     win = _select_windows(kin, cols, s)
     t, x, err = _columns(cols, win.approach)
-    approach = _window_fit(fits, cols, win.approach, -1, s, "frames of free flight before the impact")
+    approach = fits.fit(cols, win.approach, -1, s, "frames of free flight before the impact")
     a_app, a_app_err = (free_acceleration(t, x, err, approach.used, approach.t_ref_s)
                         if accelerations else (np.nan, np.nan))
-    t_contact, v, v_err = _contact(approach)
+    t_contact, v, v_err = fits.contact(win.approach, approach)
     if not (np.isfinite(v) and v > 0):
         raise FitError("the approach fit never reaches the surface moving downward")
     _require_physical_speed(v, kin)
@@ -653,7 +674,7 @@ def _fit_once(kin: Kinematics, cols: _Columns, s: FitSettings, fits: _FlightFits
     if win.rebound.size == 0:
         return stuck
     t, x, err = _columns(cols, win.rebound)
-    rebound = _window_fit(fits, cols, win.rebound, 0, s, "frames of free flight after the rupture / release")
+    rebound = fits.fit(cols, win.rebound, 0, s, "frames of free flight after the rupture / release")
     a_reb, a_reb_err = (free_acceleration(t, x, err, rebound.used, rebound.t_ref_s)
                         if accelerations else (np.nan, np.nan))
     if kin.dry:
@@ -788,7 +809,7 @@ def fit_impact(kin: Kinematics, settings: FitSettings = FitSettings()) -> Impact
         is also reported in ``warning``.
     """
     cols = _Columns.of(kin.table)
-    fits: _FlightFits = {}
+    fits = _DropFits()
     try:
         nominal = _with_gravity_check(_with_scale_error(_fit_once(kin, cols, settings, fits), kin), settings)
     except FitError as exc:

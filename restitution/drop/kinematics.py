@@ -198,12 +198,6 @@ def smoothed_velocity(t_s: np.ndarray, x_m: np.ndarray, half_width: int = VELOCI
     return (coeffs[:, 1] + 2.0 * coeffs[:, 2] * u_at) / span[:, 0]
 
 
-def _column(track: pd.DataFrame, name: str, default: Any) -> pd.Series:
-    if name in track.columns:
-        return track[name]
-    return pd.Series(default, index=track.index)
-
-
 def to_physical(
     track: pd.DataFrame,
     meta: TrackMeta,
@@ -263,28 +257,37 @@ def to_physical(
     if not np.isfinite(surface_row):
         raise KinematicsError("the tracker found no film surface / wall line (surface_row_px is NaN)")
 
-    usable = (track["quality"] != "lost") & track["row_px"].notna() & track["t_s"].notna()
-    rows = track.loc[usable].sort_values("t_s")
+    t_all = track["t_s"].to_numpy(dtype=float)
+    usable = np.flatnonzero((track["quality"].to_numpy(dtype=object) != "lost")
+                            & ~np.isnan(track["row_px"].to_numpy(dtype=float)) & ~np.isnan(t_all))
+    rows = usable[np.argsort(t_all[usable])]  # the usable rows in time order (as DataFrame.sort_values)
+
+    def column(name: str, default: Any, dtype: Any) -> np.ndarray:
+        """The Track's column ``name`` at ``rows`` (``default`` throughout when it has none)."""
+        if name not in track.columns:
+            return np.full(len(rows), default, dtype=dtype)
+        values = track[name].fillna(False) if dtype is bool else track[name]
+        return values.to_numpy(dtype=dtype)[rows]
+
     s = scale.m_per_px
     surface = np.full(len(rows), surface_row)
-    if "col_px" in rows.columns:
-        tilted = meta.surface_row_at(rows["col_px"].to_numpy(dtype=float))
+    if "col_px" in track.columns:
+        tilted = meta.surface_row_at(column("col_px", np.nan, float))
         surface = np.where(np.isfinite(tilted), tilted, surface)  # no column or no tilt: the level line
-    x_m = (rows["row_px"].to_numpy(dtype=float) + radius_px - surface) * s
-    t_s = rows["t_s"].to_numpy(dtype=float)
-    row_err = _column(rows, "row_err_px", np.nan).to_numpy(dtype=float)
+    x_m = (column("row_px", np.nan, float) + radius_px - surface) * s
+    t_s = t_all[rows]
     table = pd.DataFrame(
         {
-            "frame": rows["frame"].to_numpy(),
+            "frame": track["frame"].to_numpy()[rows],
             "t_s": t_s,
             "x_m": x_m,
-            "x_err_m": row_err * s,
+            "x_err_m": column("row_err_px", np.nan, float) * s,
             "v_m_s": smoothed_velocity(t_s, x_m),
-            "neck_m": _column(rows, "neck_px", np.nan).to_numpy(dtype=float) * s,
-            "bridge": _column(rows, "bridge", False).fillna(False).to_numpy(dtype=bool),
-            "in_film": _column(rows, "in_film", False).fillna(False).to_numpy(dtype=bool),
-            "touching_wall": _column(rows, "touching_wall", False).fillna(False).to_numpy(dtype=bool),
-            "quality": rows["quality"].to_numpy(dtype=object),
+            "neck_m": column("neck_px", np.nan, float) * s,
+            "bridge": column("bridge", False, bool),
+            "in_film": column("in_film", False, bool),
+            "touching_wall": column("touching_wall", False, bool),
+            "quality": column("quality", "", object),
         }
     )
     layer_px = float(meta.wall_row_px) - surface_row
