@@ -9,7 +9,8 @@ interleaved round by round and the best round kept (the machine is shared):
 * `process --jobs 1` on the same pinned core, with the default figures and with --no-figures;
 * `process --jobs 2` (two worker processes), with and without figures;
 * the time split of one serial pass (decoding ahead off, so every decode is timed where it
-  happens): open, decode, track, fit, per-drop tables, figures, and the batch tables.
+  happens), wall-clock and CPU: open, decode, track, fit, writing (track table and cache
+  entry), figures, and the batch tables.
 
 Ratios are pipeline / floor of the same run and the same parallelism; the targets of issue 14
 are <= 2.0 (one core, figures), <= 1.2 (--jobs 2, figures), <= 1.3 (one core, no figures).
@@ -142,16 +143,18 @@ def _timed_rounds(drops: int, jobs: int, rounds: int) -> dict[str, float]:
 
 
 class _TimedFrames:
-    """A frame source whose reads are timed (decode share of the tracking time)."""
+    """A frame source whose reads are timed, wall and CPU (decode share of the tracking time)."""
 
     def __init__(self, source) -> None:
         self._source = source
         self.seconds = 0.0
+        self.cpu_seconds = 0.0
 
     def __getitem__(self, index):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         frame = self._source[index]
         self.seconds += time.perf_counter() - start
+        self.cpu_seconds += time.process_time() - cpu
         return frame
 
     def __getattr__(self, name: str):
@@ -161,8 +164,15 @@ class _TimedFrames:
         return len(self._source)
 
 
-def _time_split(paths: list[Path]) -> dict[str, float]:
-    """Seconds per stage of one serial pass over ``paths``, decoding ahead off, figures on."""
+#: the stages of the time split, in the order of a drop's work
+STAGES = ("open", "decode", "track", "fit", "writing", "figures", "batch tables")
+
+
+def _time_split(paths: list[Path]) -> dict[str, list[float]]:
+    """Seconds per stage, wall and CPU, of one serial pass over ``paths``, decoding ahead off,
+    figures on: open (the reader), decode (every frame read), track (the rest of the tracker),
+    fit (kinematics and fit_impact), writing (the track table and the cache entry), figures
+    (both PNG/JPEG files), batch tables (drops.csv and drops.parquet)."""
     from dataclasses import replace
 
     from restitution.batch.runner import _write_tables, drops_table, physical_columns
@@ -174,40 +184,51 @@ def _time_split(paths: list[Path]) -> dict[str, float]:
     from tracking.io import open_recording, set_decode_ahead
     from tracking.track import track_recording
 
-    split = dict.fromkeys(("open", "decode", "track", "fit", "per-drop tables", "figures", "batch tables"), 0.0)
+    def now() -> tuple[float, float]:
+        return time.perf_counter(), time.process_time()
+
+    split = {stage: [0.0, 0.0] for stage in STAGES}
+
+    def add(stage: str, since: tuple[float, float], until: tuple[float, float]) -> None:
+        split[stage][0] += until[0] - since[0]
+        split[stage][1] += until[1] - since[1]
+
     rows = []
     set_decode_ahead(False)
     try:
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp)
             for k, path in enumerate(paths):
-                t0 = time.perf_counter()
+                t0 = now()
                 with open_recording(path) as rec:
                     kept = keep_frames(rec)
                     timed = _TimedFrames(kept.frames)
-                    t1 = time.perf_counter()
+                    t1 = now()
                     track, meta = track_recording(replace(kept, frames=timed))
-                    t2 = time.perf_counter()
+                    t2 = now()
                     kin = to_physical(track, meta, mm_per_px=rec.mm_per_px,
                                       granule_diameter_mm=rec.conditions.get("granule_diameter_mm"))
                     fit = fit_impact(kin)
-                    t3 = time.perf_counter()
+                    t3 = now()
                     write_columns(out / "tracks" / f"d{k}.csv", physical_columns(f"d{k}", track, kin.table))
                     row = {"video": f"d{k}", "status": "ok", **fit.as_row()}
                     store_cached_row(out, f"d{k}", "key", row)
-                    t4 = time.perf_counter()
+                    t4 = now()
                     save_drop_figures(out, f"d{k}", kept.frames, track, meta, kin, fit)
-                    t5 = time.perf_counter()
+                    t5 = now()
                 rows.append(row)
-                split["open"] += t1 - t0
-                split["decode"] += timed.seconds
-                split["track"] += t2 - t1 - timed.seconds
-                split["fit"] += t3 - t2
-                split["per-drop tables"] += t4 - t3
-                split["figures"] += t5 - t4
-            t6 = time.perf_counter()
+                add("open", t0, t1)
+                split["decode"][0] += timed.seconds
+                split["decode"][1] += timed.cpu_seconds
+                add("track", t1, t2)
+                split["track"][0] -= timed.seconds
+                split["track"][1] -= timed.cpu_seconds
+                add("fit", t2, t3)
+                add("writing", t3, t4)
+                add("figures", t4, t5)
+            t6 = now()
             _write_tables(out, drops_table(rows)[0])
-            split["batch tables"] = time.perf_counter() - t6
+            add("batch tables", t6, now())
     finally:
         set_decode_ahead(True)
     return split
@@ -264,7 +285,8 @@ def main() -> None:
                                for label, wall in best.items()]
     table["per_drop_ms"] = 1e3 * table["wall_s"] / len(paths)
     table["target"] = [TARGETS.get(label, np.nan) for label in table["run"]]
-    split_table = pd.DataFrame({"stage": list(split), "per_drop_ms": [1e3 * v / len(paths) for v in split.values()]})
+    split_table = pd.DataFrame({"stage": list(split), "per_drop_ms": [1e3 * v[0] / len(paths) for v in split.values()],
+                                "cpu_per_drop_ms": [1e3 * v[1] / len(paths) for v in split.values()]})
     split_table["share_of_floor"] = split_table["per_drop_ms"] / (1e3 * floors[1] / len(paths))
 
     RESULTS.mkdir(exist_ok=True)
@@ -285,11 +307,16 @@ def main() -> None:
           f"{'' if np.isnan(r.target) else f'<= {r.target:.1f}'} | {r.per_drop_ms:.1f} |" for r in table.itertuples()],
         "",
         "Time split of one serial pass, one core, decoding ahead off (every decode timed where it "
-        "happens), per drop, and as a share of the one-core floor:",
+        "happens), per drop, wall-clock and as a share of the one-core floor, and the CPU time of "
+        "this process (its wall time less the waiting for the core the machine's other work "
+        "holds): open (the reader), decode (every frame read), track (the rest of the tracker), "
+        "fit (kinematics and the fits), writing (the track table and the cache entry), figures "
+        "(the v(x) PNG and the key-frame JPEG), batch tables (drops.csv and drops.parquet):",
         "",
-        "| stage | per drop (ms) | share of the floor |",
-        "| --- | ---: | ---: |",
-        *[f"| {r.stage} | {r.per_drop_ms:.2f} | {r.share_of_floor:.2f} |" for r in split_table.itertuples()],
+        "| stage | per drop (ms) | share of the floor | CPU per drop (ms) |",
+        "| --- | ---: | ---: | ---: |",
+        *[f"| {r.stage} | {r.per_drop_ms:.2f} | {r.share_of_floor:.2f} | {r.cpu_per_drop_ms:.2f} |"
+          for r in split_table.itertuples()],
         "",
         f"Accuracy in the same run: {_accuracy(paths, drops)}.",
         "",
