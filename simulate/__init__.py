@@ -42,5 +42,5 @@ except ImportError:
 #: Whether the simulator runs its compiled step loop and accelerations (simulate/_dopri.c).
 #: False where the extension was not built (no C compiler at install): simulate/stepper.py and
 #: simulate/fused_rhs.py then run their Python reference code, the same results bit for bit,
-#: 1.5-2x slower per impact.
+#: about 2x slower per impact at rtol 1e-4 and 3-3.5x at 1e-9.
 NATIVE: bool = _dopri is not None

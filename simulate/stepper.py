@@ -765,7 +765,8 @@ def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float
 REFERENCE = {"_loop": _step_loop, "_dp_step": _dp_step,
              "_dense_coefficients": _dense_coefficients, "locate_level": locate_level}
 #: Whether they run compiled. False where the extension was not built (no C compiler at
-#: install): the Python code then runs, the same results, 1.5-2x slower per impact.
+#: install): the Python code then runs, the same results, about 2x slower per impact at rtol
+#: 1e-4 and 3-3.5x at 1e-9 (more steps per segment).
 NATIVE: bool = _dopri is not None
 #: the step loop :func:`integrate_segment` runs
 _loop = _step_loop
