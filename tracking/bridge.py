@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tracking.scene import sorted_median
+
 # Below this width the two edges of a neck blur into one dip and the half-deficit width stops
 # following the true width (optics blur sigma ~1 px spreads an edge over ~2.5 px); narrower
 # necks are measured from their deficit area.
@@ -140,7 +142,7 @@ def measure_neck(
     deficit = 1.0 - norm[r0: r1 + 1, c0:c1].astype(np.float64)
     widths, areas, peaks, sigma_area = _row_widths_and_areas(deficit, noise)
     wide = np.isfinite(widths) & (np.nan_to_num(widths) >= EDGE_WIDTH_MIN_PX)
-    dark = float(np.median(peaks[wide])) if wide.any() else math.nan
+    dark = float(sorted_median(peaks[wide])) if wide.any() else math.nan
     top = widths[:3][np.isfinite(widths[:3])]
     top_w = float(top.max()) if top.size else math.nan
     # Smooth the area over 3 rows: a row's noise must not break (or make) a connection.
@@ -221,7 +223,7 @@ def _row_widths_and_areas(
     hi = np.clip(np.where(ok, right, peak_col) + _SPAN_MARGIN_PX, 0, n_cols - 1)
     cums = np.concatenate([np.zeros((n_rows, 1)), np.cumsum(deficit, axis=1)], axis=1)
     areas = cums[idx, hi + 1] - cums[idx, lo]
-    n_span = float(np.median(hi - lo + 1))
+    n_span = float(sorted_median(hi - lo + 1))
     return widths, areas, peak, noise * math.sqrt(n_span)
 
 
