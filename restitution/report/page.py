@@ -597,7 +597,8 @@ def _settings_body(inputs: ReportInputs) -> str:
     """The run's settings files, the software versions and the folder's files, each folded."""
     parts = []
     for name, content in inputs.settings.items():
-        text = html.escape(json.dumps(content, indent=2, sort_keys=True, default=str), quote=False)
+        shown = _cut_lists(content, f"{name}.json")
+        text = html.escape(json.dumps(shown, indent=2, sort_keys=True, default=str), quote=False)
         parts.append(f"<details><summary>{html.escape(name)}.json: {SETTINGS_FILES.get(name, 'settings')}"
                      f"</summary><pre>{text}</pre></details>")
     versions = {"python": platform.python_version(), "platform": platform.platform()}
@@ -611,6 +612,23 @@ def _settings_body(inputs: ReportInputs) -> str:
     parts.append("<details><summary>Files in the results folder</summary><pre>"
                  + html.escape("\n".join(files)) + "</pre></details>")
     return "\n".join(parts)
+
+
+#: items of a list in a settings file shown on the page (run.json lists every recording)
+SETTINGS_LIST_SHOWN = 20
+
+
+def _cut_lists(content: object, file_name: str) -> object:
+    """``content`` (a settings file's JSON) with every list cut to its first
+    :data:`SETTINGS_LIST_SHOWN` items and a last item saying how many more ``file_name`` holds,
+    so the page does not grow with the number of recordings."""
+    if isinstance(content, dict):
+        return {key: _cut_lists(value, file_name) for key, value in content.items()}
+    if isinstance(content, list):
+        shown = [_cut_lists(item, file_name) for item in content[:SETTINGS_LIST_SHOWN]]
+        more = len(content) - SETTINGS_LIST_SHOWN
+        return shown + [f"... {more} more in {file_name}"] if more > 0 else shown
+    return content
 
 
 #: what each settings file holds, for its folded heading

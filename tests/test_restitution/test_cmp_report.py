@@ -3,6 +3,7 @@ and that it renders in a real browser."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 from pathlib import Path
@@ -13,8 +14,11 @@ import pytest
 
 from cmp_helpers import browser_render_status, chromium_path, make_results_folder, save_line_figure
 from restitution.drop.figures import drop_figure_paths
+from restitution.report.headline import FAILED_SHOWN
+from restitution.report.html_table import MAX_CELL_CHARS
 from restitution.report.page import (
     GALLERY_PAGE_DROPS,
+    SETTINGS_LIST_SHOWN,
     ReportError,
     collect_report_inputs,
     gallery_page_name,
@@ -130,6 +134,40 @@ def test_the_report_of_10000_drops_stays_small_and_pages_the_gallery(tmp_path: P
     last = pages[-1].read_text(encoding="utf-8")
     assert "drop_09999" in last and last.count('<figure class="thumb">') == GALLERY_PAGE_DROPS
     assert all((pages[-1].parent / unquote(link)).is_file() for link in _links(pages[-1]))
+
+
+def test_the_report_stays_small_when_most_recordings_fail_or_warn(tmp_path: Path) -> None:
+    # the failed and the warned recordings are the lists of report.html that grow with the
+    # drops: each is cut at FAILED_SHOWN rows and every cell at MAX_CELL_CHARS, so the page is
+    # bounded (the issue's bound: 20 MB at any N) however many fail
+    n_failed, n_warned = FAILED_SHOWN + 100, FAILED_SHOWN + 50
+    run_dir = _many_drops_folder(tmp_path / "res", n_failed + n_warned, n_failed)
+    drops = pd.read_csv(run_dir / "drops.csv")
+    long = "a long message; " * 100
+    drops["error"] = [f"{v}.avi: no wall found: {long}" if s == "error" else "" for v, s in zip(drops["video"], drops["status"])]
+    drops["warning"] = [f"{v}: fps guessed: {long}" if s == "ok" else "" for v, s in zip(drops["video"], drops["status"])]
+    drops.to_csv(run_dir / "drops.csv", index=False)
+    text = write_report(run_dir).read_text(encoding="utf-8")
+    assert text.index('<section id="failed"') < text.index('<section id="conditions">')
+    last_shown, first_cut = f"drop_{FAILED_SHOWN - 1:05d}", f"drop_{FAILED_SHOWN:05d}"
+    assert f"{last_shown}.avi: no wall found" in text and f"{first_cut}.avi: no wall found" not in text
+    assert f"The first {FAILED_SHOWN} are listed; 100 more are in drops.csv" in text
+    warned = [f"drop_{i:05d}: fps guessed" for i in range(n_failed, n_failed + n_warned)]
+    assert f"{n_warned} recordings measured with a warning" in text
+    assert warned[FAILED_SHOWN - 1] in text and warned[FAILED_SHOWN] not in text
+    assert len(text.encode("utf-8")) < 2 * FAILED_SHOWN * 2 * MAX_CELL_CHARS + 5e5  # 2 lists of cut cells + the rest
+
+
+def test_run_json_is_shown_with_its_lists_cut(tmp_path: Path) -> None:
+    # run.json names every recording (55 bytes each: 550 kB of the page at 10,000 recordings)
+    run_dir = make_results_folder(tmp_path / "res")
+    recordings = [f"/data/lab/2026-12-21/rec_{i:05d}.avi" for i in range(10_000)]
+    (run_dir / "run.json").write_text(json.dumps({"jobs": 2, "recordings": recordings, "recordings_left": []}))
+    text = write_report(run_dir).read_text(encoding="utf-8")
+    assert recordings[SETTINGS_LIST_SHOWN - 1] in text and recordings[SETTINGS_LIST_SHOWN] not in text
+    assert f"... {10_000 - SETTINGS_LIST_SHOWN} more in run.json" in text
+    assert '"recordings_left": []' in text and '"jobs": 2' in text
+    assert len(text.encode("utf-8")) < 2e5
 
 
 def test_a_shorter_report_removes_the_gallery_pages_it_no_longer_has(tmp_path: Path) -> None:
