@@ -10,6 +10,9 @@
                   step, stepper._first_event for a step that crosses (or may graze) an event,
                   and the acceleration six times a step, unless that is an Acceleration of
                   this module: then it is evaluated in C, without a Python call.
+   dp_step, dense_coefficients, locate_level, locate_newton
+                  the twins of stepper._dp_step, _dense_coefficients, locate_level and
+                  _locate_newton (the event's function and slope called back).
    Acceleration   a(y, v) of one kind of segment with its constants bound, the twin of the
                   closures of fused_rhs.py (which build it with the same constants); callable
                   from Python as they are.
@@ -705,6 +708,76 @@ static PyObject *locate_level(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+PyDoc_STRVAR(locate_newton_doc,
+"locate_newton(ev, y, v, h, qy, qv, upper, tol=1e-15)\n--\n\n"
+"Where the event ev reaches zero on the step's dense output, by Newton's method with its slope:\n"
+"simulate.stepper._locate_newton, compiled (None where that gives up).");
+
+static PyObject *locate_newton(PyObject *self, PyObject *args)
+{
+    PyObject *ev;
+    double y, v, h, qy[4], qv[4], upper, tol = 1e-15;
+    if (!PyArg_ParseTuple(args, "Oddd(dddd)(dddd)d|d:locate_newton", &ev, &y, &v, &h, qy, qy + 1,
+                          qy + 2, qy + 3, qv, qv + 1, qv + 2, qv + 3, &upper, &tol))
+        return NULL;
+    PyObject *func = PyObject_GetAttrString(ev, "func"), *slope = NULL, *out = NULL;
+    if (func == NULL || (slope = PyObject_GetAttrString(ev, "slope")) == NULL)
+        goto done;
+    /* the dense output's polynomials in sigma, their coefficients scaled once */
+    const double y1 = qy[0], y2 = qy[1], y3 = qy[2], y4 = qy[3];
+    const double v1 = qv[0], v2 = qv[1], v3 = qv[2], v4 = qv[3];
+    const double cy1 = h * y1, cy2 = h * y2, cy3 = h * y3, cy4 = h * y4;
+    const double cv1 = h * v1, cv2 = h * v2, cv3 = h * v3, cv4 = h * v4;
+    const double dy2 = 2.0 * y2, dy3 = 3.0 * y3, dy4 = 4.0 * y4;
+    const double dv2 = 2.0 * v2, dv3 = 3.0 * v3, dv4 = 4.0 * v4;
+    double g0, gu;
+    if (call_yv(func, y, v, &g0, NULL) < 0
+        || call_yv(func, y + upper * (cy1 + upper * (cy2 + upper * (cy3 + upper * cy4))),
+                   v + upper * (cv1 + upper * (cv2 + upper * (cv3 + upper * cv4))), &gu,
+                   NULL) < 0)
+        goto done;
+    if (g0 == gu || g0 * gu > 0.0) {
+        out = Py_NewRef(Py_None);
+        goto done;
+    }
+    double s = upper * g0 / (g0 - gu);
+    for (int i = 0; i < 8; i++) {
+        double ys = y + s * (cy1 + s * (cy2 + s * (cy3 + s * cy4)));
+        double vs = v + s * (cv1 + s * (cv2 + s * (cv3 + s * cv4)));
+        PyObject *r = PyObject_CallFunction(slope, "dddd", ys, vs,
+                                            y1 + s * (dy2 + s * (dy3 + s * dy4)),
+                                            v1 + s * (dv2 + s * (dv3 + s * dv4)));
+        if (r == NULL)
+            goto done;
+        double slope_value = PyFloat_AsDouble(r);
+        Py_DECREF(r);
+        if (slope_value == -1.0 && PyErr_Occurred())
+            goto done;
+        double dg = h * slope_value, g;
+        if (dg == 0.0) {
+            out = Py_NewRef(Py_None);
+            goto done;
+        }
+        if (call_yv(func, ys, vs, &g, NULL) < 0)
+            goto done;
+        double step = g / dg;
+        s -= step;
+        if (!(0.0 <= s && s <= upper)) {
+            out = Py_NewRef(Py_None);
+            goto done;
+        }
+        if (-tol < step && step < tol) {
+            out = PyFloat_FromDouble(s);
+            goto done;
+        }
+    }
+    out = Py_NewRef(Py_None);
+done:
+    Py_XDECREF(func);
+    Py_XDECREF(slope);
+    return out;
+}
+
 /* ---- the module ----------------------------------------------------------------------- */
 
 static PyMethodDef methods[] = {
@@ -712,6 +785,7 @@ static PyMethodDef methods[] = {
     {"dp_step", py_dp_step, METH_VARARGS, dp_step_doc},
     {"dense_coefficients", dense_coefficients, METH_O, dense_coefficients_doc},
     {"locate_level", locate_level, METH_VARARGS, locate_level_doc},
+    {"locate_newton", locate_newton, METH_VARARGS, locate_newton_doc},
     {NULL, NULL, 0, NULL},
 };
 

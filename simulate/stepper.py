@@ -11,7 +11,7 @@ events only: a segment ends at the first event, and the driver (:mod:`simulate.i
 starts the next one. Position events cost one comparison a step however many there are
 (the window of the nearest levels around y); the others one call each.
 
-The step loop, the step, the dense coefficients and the location of a position event run
+The step loop, the step, the dense coefficients and Newton's method for an event run
 compiled where simulate/_dopri.c was built (:data:`NATIVE`): the same floating-point
 operations in the same order, bit-identical results; the Python functions here
 (:data:`REFERENCE`) stay the reference and the fallback. With the compiled accelerations of
@@ -763,7 +763,8 @@ def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float
 #: simulate/_dopri.c was built (the same operations in C: bit-identical results,
 #: tests/test_simulate/test_sim_native.py).
 REFERENCE = {"_loop": _step_loop, "_dp_step": _dp_step,
-             "_dense_coefficients": _dense_coefficients, "locate_level": locate_level}
+             "_dense_coefficients": _dense_coefficients, "locate_level": locate_level,
+             "_locate_newton": _locate_newton}
 #: Whether they run compiled. False where the extension was not built (no C compiler at
 #: install): the Python code then runs, the same results, about 2x slower per impact at rtol
 #: 1e-4 and 3-3.5x at 1e-9 (more steps per segment).
@@ -773,3 +774,4 @@ _loop = _step_loop
 if _dopri is not None:
     _loop, _dp_step = _dopri.step_loop, _dopri.dp_step
     _dense_coefficients, locate_level = _dopri.dense_coefficients, _dopri.locate_level
+    _locate_newton = _dopri.locate_newton

@@ -25,7 +25,7 @@ import simulate
 from simulate import fused_rhs, stepper
 from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
-from simulate.phases import SEGMENTS, build_setup
+from simulate.phases import SEGMENTS, build_setup, exit_events
 from simulate.results import SimulationResult
 from simulate.stress import draw_params
 
@@ -152,6 +152,10 @@ def test_compiled_step_functions_equal_the_reference_bit_for_bit() -> None:
     setup = build_setup(B)
     accs = [lambda y, v: -4e6 * y - 30.0 * v + 9.81,
             fused_rhs.fused_acceleration(setup, SEGMENTS["penetration_below_cutoff"])]
+    contact = fused_rhs.fused_acceleration(setup, SEGMENTS["contact"])
+    release = next(ev for ev in exit_events(setup, SEGMENTS["contact"]) if ev.name == "release")
+    assert release.slope is not None
+    found = 0
     for _ in range(300):
         k = tuple(float(x) for x in rng.normal(0.0, 10.0, 6))
         assert stepper._dense_coefficients(k) == ref["_dense_coefficients"](k)
@@ -165,6 +169,16 @@ def test_compiled_step_functions_equal_the_reference_bit_for_bit() -> None:
         for acc in accs:
             a1 = acc(y, v)
             assert stepper._dp_step(acc, y, v, a1, h) == ref["_dp_step"](acc, y, v, a1, h)
+        # Newton on an end of contact at zero force, its slope called back
+        y, v = float(rng.uniform(1e-7, 5e-6)), float(rng.uniform(-3.0, 0.5))
+        h = float(10.0 ** rng.uniform(-8, -6))
+        _, _, _, _, _, ky, kv = ref["_dp_step"](contact, y, v, contact(y, v), h)
+        qy, qv = ref["_dense_coefficients"](ky), ref["_dense_coefficients"](kv)
+        for tol in (1e-15, 1e-6):
+            args = (release, y, v, h, qy, qv, float(rng.uniform(0.2, 1.0)), tol)
+            assert repr(stepper._locate_newton(*args)) == repr(ref["_locate_newton"](*args))
+            found += stepper._locate_newton(*args) is not None
+    assert found > 10  # (both answers compared: a zero found, and None)
 
 
 @needs_native
