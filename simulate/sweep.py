@@ -8,15 +8,17 @@
   viscosities / velocities at once.
 
 Work is spread over ``processes`` worker processes (default 2, the machine's cores) in
-chunks, on a :class:`simulate._pool.ProcessPool` (the platform's start method); below
-``MIN_PARALLEL`` impacts it stays in this process, where the pool start-up would cost more
-than it saves.
+chunks, on a :class:`simulate._pool.ProcessPool` (the platform's start method). The first
+``SERIAL_S`` seconds of work are done in this process: a sweep that ends by then (a
+100-point thickness sweep takes ~0.25 s) never pays for starting the pool, and a long one
+loses at most that span's share of the second core.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import as_completed
 from typing import Any
@@ -30,8 +32,9 @@ from simulate.integrate import simulate_impact
 from simulate.params import ImpactParams
 from simulate.results import SimulationResult
 
-#: fewer impacts than this run in-process
-MIN_PARALLEL = 24
+#: seconds of work done in this process before a pool is started for the rest (the pool's
+#: start-up and the workers' imports cost about as much)
+SERIAL_S = 0.3
 
 #: summary columns of a sweep row (SI), besides the swept parameters and energy parts
 ROW_KEYS = ("e_n", "stuck", "v_impact_m_s", "v_rebound_m_s", "t_wall_contact_s",
@@ -58,7 +61,7 @@ def _run_chunk(chunk: list[ImpactParams]) -> list[dict[str, Any]]:
 
 def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
                 processes: int = 2, progress: bool | None = False, desc: str = "impacts",
-                min_parallel: int = MIN_PARALLEL) -> list[Any]:
+                serial_s: float | None = None) -> list[Any]:
     """Apply a chunk function to items on ``processes`` workers, keeping the order.
 
     Parameters
@@ -68,29 +71,40 @@ def map_impacts(func: Callable[[list[Any]], list[Any]], items: Sequence[Any], *,
         module-level function so that it can be sent to a worker).
     items : sequence
     processes : int
-        Worker processes (>= 1); 1 or few items run in this process.
+        Worker processes (>= 1); 1: everything in this process.
     progress : bool or None
         Show a tqdm progress bar; None: only when stderr is a terminal.
     desc : str
         Progress-bar label.
-    min_parallel : int
-        Fewer items than this run in this process.
+    serial_s : float, optional
+        Items are done one by one in this process until this many seconds have passed; the
+        rest (two items or more) go to the pool. 0: all to the pool. Default :data:`SERIAL_S`.
     """
     if processes < 1:
         raise ValueError(f"parameter `processes` = {processes!r} must be >= 1")
     items = list(items)
     disable = None if progress is None else not progress  # tqdm: None = only on a terminal
-    if processes == 1 or len(items) < min_parallel:
-        out: list[Any] = []
-        for item in tqdm(items, desc=desc, disable=disable, unit="item"):
-            out.extend(func([item]))
-        return out
+    serial_s = SERIAL_S if serial_s is None else serial_s
+    out: list[Any] = []
+    with tqdm(total=len(items), desc=desc, disable=disable, unit="item") as bar:
+        start = time.perf_counter()
+        while len(out) < len(items) and (processes == 1 or len(items) - len(out) < 2
+                                         or time.perf_counter() - start < serial_s):
+            out.extend(func([items[len(out)]]))
+            bar.update(1)
+        if len(out) < len(items):
+            out.extend(_on_pool(func, items[len(out):], processes, bar))
+    return out
+
+
+def _on_pool(func: Callable[[list[Any]], list[Any]], items: list[Any], processes: int,
+             bar: tqdm) -> list[Any]:
+    """``func`` over ``items`` in chunks on a pool of ``processes``, in order."""
     n_chunks = min(len(items), processes * 8)
     bounds = np.linspace(0, len(items), n_chunks + 1).astype(int)
     chunks = [items[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
     results: list[list[Any]] = [[] for _ in chunks]
-    with ProcessPool(processes) as pool, tqdm(total=len(items), desc=desc, disable=disable,
-                                        unit="item") as bar:
+    with ProcessPool(processes) as pool:
         futures = {pool.submit(func, chunk): i for i, chunk in enumerate(chunks)}
         for future in as_completed(futures):
             i = futures[future]
@@ -225,7 +239,7 @@ def sticking_curve(base: ImpactParams, grid: Mapping[str, Sequence[Any]], *,
     combos = list(itertools.product(*(list(grid[n]) for n in names)))
     items = [(base.replace(**dict(zip(names, c, strict=True))), high_m, xtol_m) for c in combos]
     values = map_impacts(_sticking_chunk, items, processes=processes, progress=progress,
-                         desc="sticking thickness", min_parallel=2)
+                         desc="sticking thickness")
     table = pd.DataFrame({n: [c[i] for c in combos] for i, n in enumerate(names)})
     table["sticking_thickness_m"] = values
     return table

@@ -69,10 +69,10 @@ def test_the_three_pools_are_the_one_definition() -> None:
 
 def test_a_sweep_runs_on_forked_workers_here_and_on_spawned_ones_where_that_is_the_default(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    here = map_impacts(_start_methods, range(30), processes=2)
+    here = map_impacts(_start_methods, range(30), processes=2, serial_s=0.0)
     assert set(here) == {start_method()}
     monkeypatch.setattr(_pool, "start_method", lambda: "spawn")
-    assert map_impacts(_start_methods, range(30), processes=2) == ["spawn"] * 30
+    assert map_impacts(_start_methods, range(30), processes=2, serial_s=0.0) == ["spawn"] * 30
 
 
 def test_worker_pool_under_spawn_sets_its_own_thread_limits(spawn: None) -> None:
