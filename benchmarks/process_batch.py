@@ -17,7 +17,7 @@ are <= 2.0 (one core, figures), <= 1.2 (--jobs 2, figures), <= 1.3 (one core, no
 Accuracy of the same run (|e_n - e_true|, |v - v_true|) is reported beside the times.
 Writes benchmarks/results/process_batch.{md,csv,png}.
 
-Run:  python benchmarks/process_batch.py [--drops 50] [--rounds 3]
+Run:  python benchmarks/process_batch.py [--drops 50] [--rounds 5]
 """
 
 from __future__ import annotations
@@ -42,6 +42,8 @@ DATA = Path(tempfile.gettempdir()) / "wetimpact_bench"
 RESULTS = HERE / "results"
 #: the issue's targets: (row, at most this ratio to its floor)
 TARGETS = {"process --jobs 1": 2.0, "process --jobs 1 --no-figures": 1.3, "process --jobs 2": 1.2}
+#: issue 5's accuracy targets: |e_n - e_true| median and 95th percentile, and |v/v_true - 1|
+E_N_TARGETS, V_TARGET = (0.005, 0.015), 0.005
 
 
 def _decode(path: str) -> int:
@@ -252,14 +254,16 @@ def _accuracy(paths: list[Path], drops: pd.DataFrame) -> str:
     err = np.abs(drops["e_n"].to_numpy(float) - truth["e_n"].to_numpy(float))[ok]
     v_rel = np.abs(drops["v_impact_m_s"].to_numpy(float) / truth["v_impact_m_s"].to_numpy(float) - 1)[ok]
     return (f"{ok.sum()}/{len(paths)} drops ok; median |e_n - e_true| = {np.median(err):.4f}, "
-            f"95th pct = {np.percentile(err, 95):.4f}, max |v/v_true - 1| = {100 * v_rel.max():.3f} %")
+            f"95th pct = {np.percentile(err, 95):.4f}, max |v/v_true - 1| = {100 * v_rel.max():.3f} % "
+            f"(issue 5's targets: median <= {E_N_TARGETS[0]}, 95th pct <= {E_N_TARGETS[1]}, "
+            f"|v/v_true - 1| <= {100 * V_TARGET:g} %)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--drops", type=int, default=50)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--run", help=argparse.SUPPRESS)  # internal: time one run in this process
     parser.add_argument("--split", action="store_true", help=argparse.SUPPRESS)  # internal: the time split
     args = parser.parse_args()
