@@ -185,13 +185,32 @@ GROWTH = (
 
 #: what the table says, written under it (the measured rows are the evidence)
 NOTES = (
-    ("Why: `process` costs the same per recording at any N (tracking, fit, figures of each "
-    "recording; the rows differ by the machine's load), and its client holds only what "
-    "restitution/batch/runner.py keeps of each drop (its row); `stats` holds drops.csv and draws "
-    "the bootstrap in blocks of bounded size (restitution/condition/stats.py), `compare` runs one "
-    "simulation per condition and draws 2 drops per condition, `report` reads the tables and "
-    "writes report.html (which does not list the drops) and one gallery page per 100 drops, "
-    "whose thumbnails link the figures in figures/drops/<2 hex digits>/."),
+    "How cost grows with N (p: the slope on log-log axes, 1 linear, 0 constant):",
+    "",
+    ("* time: `process` is linear in N but for its start (imports, the worker pool: a few seconds, "
+     "which is part of why 100 recordings cost more per recording than 10,000); beyond that its ms "
+     "per recording follows the machine's load (column 'load': other engineers' tests and builds "
+     "shared the 2 cores, a mean load of 5.6-6.1 in these runs), not N. `stats`, `compare` and "
+     "`report` are a start of a few seconds (imports; one simulation per condition in `compare`) "
+     "plus well under a millisecond per drop (reading drops.csv; the gallery pages)."),
+    ("* memory: every command's peak RSS is its start (Python, NumPy, pandas, OpenCV, matplotlib: "
+     "150-205 MB) plus a part linear in the drops, so it grows far slower than N (p well below 1) "
+     "but does grow, by a few kB a drop: `process`'s client keeps per recording only its row's "
+     "place in the row journal on disk, its files and folder, and lays drops.csv out 2000 rows at "
+     "a time (restitution/batch/runner.py; the run before the journal, at 590ce9b, grew by 17 kB "
+     "a recording), what holds the rest is not measured here; `report` holds drops.csv and each "
+     "drop's figure paths (40 MB of Python objects at 10,000 drops, tracemalloc), `stats` and "
+     "`compare` hold drops.csv. The bootstrap of `stats` is drawn in blocks of 4 MB "
+     "(restitution/condition/stats.py; its single 4000 x n draw took 64 kB a drop: one call on "
+     "10,000 values peaked at 714 MB RSS, in blocks at 107 MB, from 103 MB before it). The "
+     "largest worker grows by about 1 kB a recording."),
+    ("* output: linear (track table, two figures and a cache entry per recording). report.html "
+     "does not grow with N (at most 500 failed and 500 warned recordings listed, run.json's lists "
+     "cut at 20 items, no per-drop content; it had grown by 55 bytes a recording with run.json's "
+     "list of recordings, to 827 kB at 10,000 at 590ce9b); the gallery pages, 100 drops a page, "
+     "grow by about 1 kB a drop."),
+    ("* folders: figures/drops/ is sharded into 256 folders by a hash of the video name; tracks/ "
+     "and cache/ are not and hold one file per recording (column 'fullest folder')."),
 )
 
 
@@ -200,21 +219,22 @@ def _number(value: float) -> str:
 
 
 def _growth_table(rows: pd.DataFrame) -> list[str]:
-    """How each cost grows with N (the rows with figures): its value per N, its change per added
-    recording and its exponent p (cost ~ N^p) between the smallest and the largest N."""
+    """How each cost grows with N (the rows with figures): its value per N, and between the two
+    largest N its change per added recording and its exponent p (cost ~ N^p; none where the cost
+    is 0 at one of them)."""
     rows = rows[rows["figures"].astype(bool)].sort_values("n")
     if len(rows) < 2:
         return []
-    first, last = rows.iloc[0], rows.iloc[-1]
-    lines = [(f"How each cost grows with N (recordings with figures; change and exponent p, cost ~ N^p, "
-             f"between N = {first.n} and N = {last.n}):"), "",
+    low, high = rows.iloc[-2], rows.iloc[-1]
+    lines = [(f"How each cost grows with N (recordings with figures; the change per added recording and the "
+             f"exponent p, cost ~ N^p, between N = {low.n} and N = {high.n}):"), "",
              "| quantity | " + " | ".join(f"N = {n}" for n in rows["n"]) + " | change per added recording | p |",
              "| --- | " + "---: | " * len(rows) + "---: | ---: |"]
     for column, name, unit, scale in GROWTH:
-        slope = scale * (last[column] - first[column]) / (last.n - first.n)
-        exponent = math.log(last[column] / first[column]) / math.log(last.n / first.n)
-        lines.append(f"| {name} | " + " | ".join(_number(v) for v in rows[column])
-                     + f" | {f'{slope:+.3g} {unit}' if unit else ''} | {exponent:.2f} |")
+        slope = f"{scale * (high[column] - low[column]) / (high.n - low.n):+.3g} {unit}" if unit else ""
+        exponent = (f"{math.log(high[column] / low[column]) / math.log(high.n / low.n):.2f}"
+                    if low[column] > 0 and high[column] > 0 else "")
+        lines.append(f"| {name} | " + " | ".join(_number(v) for v in rows[column]) + f" | {slope} | {exponent} |")
     return lines
 
 
