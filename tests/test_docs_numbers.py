@@ -556,6 +556,11 @@ def _track_settings():
     return TrackSettings()
 
 
+def _after_rupture_s() -> float:
+    from tracking.track import AFTER_RUPTURE_S
+    return AFTER_RUPTURE_S
+
+
 def _camera():
     from simulate.camera import CameraSettings
     return CameraSettings()
@@ -681,8 +686,9 @@ COMPUTED: list[Computed] = [
     Computed("docs/tracking.md", "(each at least {} frames,", lambda: [str(_track_settings().min_rule_frames)]),
     Computed("docs/tracking.md", "`rest_s`): {} ms after the impact without a granule",
              lambda: [_g(_track_settings().lost_s * 1e3)]),
-    Computed("docs/tracking.md", "{} ms after the rupture, {} ms after a dry rebound left the wall, or once the granule has stayed within {} px along the rows for {} ms after the impact (it sticks; the fit's rest window is {} ms)",
-             lambda: [_g(_track_settings().after_rupture_s * 1e3), _g(_track_settings().after_release_s * 1e3),
+    Computed("docs/tracking.md", "(`FitSettings.rebound_span_s`, {} ms at the defaults; {} ms where no caller says; `after_rupture_s` given in a settings file wins), {} ms after a dry rebound left the wall, or once the granule has stayed within {} px along the rows for {} ms after the impact (it sticks; the fit's rest window is {} ms)",
+             lambda: [_g(_fit_settings().rebound_span_s * 1e3), _g(_after_rupture_s() * 1e3),
+                      _g(_track_settings().after_release_s * 1e3),
                       _g(_track_settings().rest_span_px), _g(_track_settings().rest_s * 1e3),
                       _g(_fit_settings().rest_window_s * 1e3)]),
     Computed("docs/tracking.md", "Bridge remnants are excluded for {} ms after the rupture", lambda: [_g(_remnant_s() * 1e3)]),
@@ -705,6 +711,8 @@ COMPUTED: list[Computed] = [
              lambda: [str(_stats().N_BOOTSTRAP)]),
     Computed("docs/restitution.md", "Student's t below {} drops", lambda: [str(_stats().SMALL_SAMPLE)]),
     Computed("docs/restitution.md", "Tukey fences ({} IQR)", lambda: [_g(_stats().OUTLIER_IQR_FACTOR)]),
+    Computed("docs/own_experiment.md", "[default: what the rebound fit reads, {} ms]",
+             lambda: [_g(_fit_settings().rebound_span_s * 1e3)]),
     Computed("docs/own_experiment.md", "the impact speed is fitted over up to {} ms, the rebound over up to {} ms",
              lambda: [_g(_fit_settings().approach_window_s * 1e3), _g(_fit_settings().rebound_window_s * 1e3)]),
     Computed("docs/own_experiment.md", "(the background model is built from {} of the first {} frames)",

@@ -50,6 +50,9 @@ TRACK_COLUMNS = (
 MENISCUS_FRACTION = 0.35
 MENISCUS_RAD = 0.35
 
+#: Time analysed after the bridge ruptured when neither the settings nor the caller say, s
+AFTER_RUPTURE_S = 10e-3
+
 
 @dataclass(frozen=True)
 class TrackSettings:
@@ -74,8 +77,11 @@ class TrackSettings:
     film_margin_px : float
         Edge points closer than this to the film surface are not used (meniscus, mirror image),
         px; after the impact the margin grows by ``MENISCUS_FRACTION`` of the radius.
-    after_rupture_s : float
-        Time still analysed after the bridge ruptured (for the rebound fit), s.
+    after_rupture_s : float or None
+        Time still analysed after the bridge ruptured (for the rebound fit), s. None: what
+        the caller needs (``wetimpact process``: the span its rebound fit reads,
+        :attr:`restitution.drop.fit.FitSettings.rebound_span_s`), here
+        :data:`AFTER_RUPTURE_S`.
     after_release_s : float
         On a dry wall, time still analysed after the granule left the wall, s.
     rest_s : float
@@ -102,7 +108,7 @@ class TrackSettings:
     min_partial_arc: float = 0.5
     bridge_exclusion_rad: float = 0.8
     film_margin_px: float = 3.0
-    after_rupture_s: float = 10e-3
+    after_rupture_s: float | None = None
     after_release_s: float = 10e-3
     rest_s: float = 5e-3
     rest_span_px: float = 1.0
@@ -112,8 +118,10 @@ class TrackSettings:
 
     def __post_init__(self) -> None:
         for name in ("edge_search_px", "bridge_exclusion_rad", "film_margin_px", "rest_span_px",
-                     "after_rupture_s", "after_release_s", "rest_s", "lost_s"):
+                     "after_release_s", "rest_s", "lost_s"):
             check_positive(getattr(self, name), name)
+        if self.after_rupture_s is not None:
+            check_positive(self.after_rupture_s, "after_rupture_s")
         check_fraction(self.min_partial_arc, "min_partial_arc")
         for name in ("n_rays", "background_frames", "min_rule_frames"):
             value = getattr(self, name)
@@ -289,7 +297,8 @@ class _Loop:
         times = access.times_s
         frame_s = float(np.median(np.diff(times))) if times.size > 1 else 0.0
         self.rest_n = _rule_frames(settings.rest_s, frame_s, settings.min_rule_frames)
-        self.after_rupture_n = _rule_frames(settings.after_rupture_s, frame_s, settings.min_rule_frames)
+        after_rupture_s = AFTER_RUPTURE_S if settings.after_rupture_s is None else settings.after_rupture_s
+        self.after_rupture_n = _rule_frames(after_rupture_s, frame_s, settings.min_rule_frames)
         self.after_release_n = _rule_frames(settings.after_release_s, frame_s, settings.min_rule_frames)
         self.lost_n = _rule_frames(settings.lost_s, frame_s, settings.min_rule_frames)
         self.remnant_n = _rule_frames(_REMNANT_S, frame_s, 2)

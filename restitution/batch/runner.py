@@ -16,7 +16,7 @@ import signal
 import time
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Self
 
@@ -70,7 +70,9 @@ class ProcessSettings:
     figures : bool
         Write the per-drop v(x) and overlay PNGs.
     track : TrackSettings
-        The tracker's settings (``--settings FILE``'s [track] section, ``--wall-row``).
+        The tracker's settings (``--settings FILE``'s [track] section, ``--wall-row``). Its
+        ``after_rupture_s`` left None becomes the fit's :attr:`FitSettings.rebound_span_s`:
+        the tracker decodes and analyses no frame the rebound fit does not read.
     view : View or None
         Region of interest, turn and flip for every recording (``--roi``, ``--rotate``,
         ``--flip``, ``--wall-side``, or [view]); None: each recording's own metadata
@@ -84,6 +86,10 @@ class ProcessSettings:
     figures: bool = True
     track: TrackSettings = field(default_factory=lambda: _default_track_settings())
     view: View | None = None
+
+    def __post_init__(self) -> None:
+        if self.track.after_rupture_s is None:
+            object.__setattr__(self, "track", replace(self.track, after_rupture_s=self.fit.rebound_span_s))
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-able view (for run.json and the cache key)."""

@@ -107,6 +107,15 @@ class FitSettings:
         if self.min_frames < 3:
             raise ValueError(f"FitSettings.min_frames must be at least 3, got {self.min_frames}")
 
+    @property
+    def rebound_span_s(self) -> float:
+        """The longest time after the rupture that a wet drop's rebound windows reach (the
+        nominal one and the window-sensitivity variants), s, less one frame interval (a
+        window starts at the first frame after the rupture plus its skip): frames later than
+        that are never fitted. The tracker's stop counts from its third frame without the
+        bridge (:mod:`tracking.track`), at least two intervals after the rupture."""
+        return max(v.rebound_skip_s + v.rebound_window_s for v in (self, *_variants(self)))
+
 
 @dataclass(frozen=True)
 class FlightFit:

@@ -147,3 +147,17 @@ def test_the_drops_table_from_the_row_journal_is_that_of_the_rows(tmp_path: Path
     assert list(drops.columns) == list(expected.columns)
     assert drops.to_csv(index=False) == expected.to_csv(index=False)
     assert {c: str(t) for c, t in drops.dtypes.items()} == {c: str(t) for c, t in expected.dtypes.items()}
+
+
+def test_the_tracker_stops_where_the_rebound_fit_ends_unless_the_settings_say() -> None:
+    from dataclasses import replace
+
+    from restitution.batch.runner import ProcessSettings
+    from restitution.drop.fit import FitSettings
+    from tracking.track import TrackSettings
+
+    fit = FitSettings(rebound_window_s=4e-3)
+    assert ProcessSettings(fit=fit).track.after_rupture_s == fit.rebound_span_s == pytest.approx(6.75e-3)
+    given = ProcessSettings(fit=fit, track=replace(TrackSettings(), after_rupture_s=20e-3))
+    assert given.track.after_rupture_s == 20e-3
+    assert ProcessSettings().as_dict()["track"]["after_rupture_s"] == FitSettings().rebound_span_s

@@ -180,3 +180,21 @@ def test_a_scale_in_other_units_is_refused_with_the_likely_fix(tmp_path):
                               "--mm-per-px", "5", "--no-figures", "--no-progress"])
     row = pd.read_csv(out / "drops.csv").iloc[0]
     assert row["status"] == "error" and "not physical" in row["error"] and "mm_per_px in millimetres" in row["error"]
+
+
+@pytest.mark.parametrize("condition", ["thin", "thick", "slow"])
+def test_frames_later_than_the_rebound_span_after_rupture_are_never_fitted(condition: str) -> None:
+    """`wetimpact process` stops the tracker FitSettings.rebound_span_s after its third frame
+    without the bridge: the fit of the track cut one frame after rupture + span (earlier than
+    that stop) is the fit of the whole track."""
+    settings = FitSettings()
+    assert settings.rebound_span_s == pytest.approx(
+        settings.rebound_skip_s + settings.rebound_window_s * max(settings.window_factors))
+    for seed in range(4):
+        track, meta, _ = make_drop(seed=seed, **CONDITIONS[condition])
+        whole = fit_impact(to_physical(track, meta, mm_per_px=0.025), settings)
+        frame_s = float(np.median(np.diff(track["t_s"])))
+        cut = track[track["t_s"] <= meta.rupture_t_s + settings.rebound_span_s + frame_s]
+        assert len(cut) < len(track)
+        short = fit_impact(to_physical(cut.reset_index(drop=True), meta, mm_per_px=0.025), settings)
+        assert (short.e_n, short.e_n_err, short.v_r_m_s) == (whole.e_n, whole.e_n_err, whole.v_r_m_s)
