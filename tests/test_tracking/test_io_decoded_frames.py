@@ -14,7 +14,7 @@ from io_files import make_frames, write_video
 
 import tracking.io._opencv as opencv_reader
 from tracking.io import open_frames, open_recording
-from tracking.io._opencv import AHEAD_FRAMES
+from tracking.io._opencv import AHEAD_FRAMES, PAUSE_AHEAD_FRAMES
 from tracking.track import track_recording
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_videos" / "h200um_eta50mPas_v2.36" / "drop_000.avi"
@@ -65,14 +65,16 @@ def test_a_consumer_that_stops_leaves_at_most_the_frames_decoded_ahead(tmp_path:
     assert 19 <= captures[0].decoded - opened <= 19 + AHEAD_FRAMES
 
 
-def test_the_tracker_gets_all_but_two_of_the_frames_decoded(captures) -> None:
-    """A stuck drop: the tracker stops at rest after ~35 of the recording's 150 frames."""
+def test_the_tracker_leaves_at_most_the_pause_fill_decoded_past_its_stop(captures) -> None:
+    """A stuck drop: the tracker stops at rest after ~35 of the recording's 150 frames, a few
+    after its background model's pause, which the reader fills on the spare core with up to
+    PAUSE_AHEAD_FRAMES frames (none where there is no spare core)."""
     with open_recording(SAMPLE) as rec:
         opened = captures[0].decoded
         track, meta = track_recording(rec)
         time.sleep(0.05)
     assert meta.n_decoded < len(rec.frames) / 2  # it did stop early
-    assert meta.n_decoded <= captures[0].decoded - opened <= meta.n_decoded + AHEAD_FRAMES
+    assert meta.n_decoded <= captures[0].decoded - opened <= meta.n_decoded + PAUSE_AHEAD_FRAMES
 
 
 def test_a_whole_avi_opens_with_one_decoded_frame_a_truncated_one_is_counted(tmp_path: Path, captures) -> None:

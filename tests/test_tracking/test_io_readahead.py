@@ -19,7 +19,7 @@ import numpy as np
 from io_files import make_frames, write_video
 
 from tracking.io import open_frames, set_decode_ahead
-from tracking.io._opencv import AHEAD_FRAMES
+from tracking.io._opencv import PAUSE_AHEAD_FRAMES
 
 SHAPE = (48, 64)
 N_FRAMES = 40
@@ -66,8 +66,8 @@ def test_prefetch_decodes_ahead_without_changing_frames_or_seeking(tmp_path: Pat
     source.prefetch(25)  # not where the decoder stands: a hint never makes it seek or decode
     assert source._queued() == 0 and not seeks
     source.prefetch(10)
-    # no further than AHEAD_FRAMES (the consumer may stop there), and not past the file's end
-    assert source._queued() == min(AHEAD_FRAMES, N_FRAMES - 10)
+    # the consumer pauses: up to PAUSE_AHEAD_FRAMES, not past the file's end
+    assert source._queued() == min(PAUSE_AHEAD_FRAMES, N_FRAMES - 10)
     rest = np.stack([source[i] for i in range(10, N_FRAMES)])  # no work between: still in order
     np.testing.assert_array_equal(np.concatenate([head, rest]), expected)
     assert not seeks

@@ -70,17 +70,25 @@ READ_AHEAD_MIN_GAP_S = 100e-6
 #: Most bytes of frames decoded ahead and held until asked for (64 of the lab's 128 KiB 8-bit
 #: frames).
 READ_AHEAD_BYTES = 8 * 2**20
-#: Frames decoded ahead of the last one handed out to a consumer working between frames, and
-#: after a :meth:`VideoSource.prefetch` hint (within ``READ_AHEAD_BYTES``): the window moves
-#: on with every frame the consumer takes, so the decoder stays ahead of a consumer slower
-#: than it, and a consumer that stops (the tracker at rest, after a rupture, ...) leaves at most
-#: this many frames decoded for nothing; one that says so (``prefetch(len(src))``, the tracker
-#: at its stop) has the reads not yet started skipped. A trade-off: 2 frames ahead cannot fill
-#: the tracker's pause for its background model (tracking every frame of an MJPEG AVI took
-#: 2.05x the decode-only time against 1.20x with 64, benchmarks/tracking_speed.py in one quiet
-#: run), 64 frames ahead decoded 16.6 frames per drop past the tracker's stop on sample_videos
-#: (66.6 decoded for 50.0 asked), a third of its decoding; 8 decode 7.6 past it.
+#: Frames decoded ahead of the last one handed out to a consumer working between frames: the
+#: window moves on with every frame the consumer takes, so the decoder stays ahead of a
+#: consumer slower than it, and a consumer that stops (the tracker at rest, after a rupture,
+#: ...) leaves at most this many frames decoded for nothing; one that says so
+#: (``prefetch(len(src))``, the tracker at its stop) has the reads not yet started skipped.
+#: 64 frames ahead decoded 16.6 frames per drop past the tracker's stop on sample_videos (66.6
+#: decoded for 50.0 asked), a third of its decoding; 8 decode 7.6 past it.
 AHEAD_FRAMES = 8
+#: Frames decoded ahead after a :meth:`VideoSource.prefetch` hint (within
+#: ``READ_AHEAD_BYTES``): the consumer pauses (the tracker's background model) and the second
+#: core fills the pause. A trade-off, measured in one session (benchmarks/tracking_speed.py,
+#: tracking every frame of an MJPEG AVI against decoding it; benchmarks/decoded_frames.py on
+#: sample_videos, 44.2 frames asked for a drop): with 8 frames 1.89x and 46.9 frames decoded a
+#: drop, with 24 1.48x and 51.9, with 64 1.43x and 62.9 (repeated runs of 24 and 64 in
+#: alternation scatter over 1.4-1.9x alike; the tracker stops soon after its pause on these
+#: short clips, so a longer fill is mostly decoded for nothing). Decoding ahead runs
+#: only where a core is spare (never on one core, nor in ``--jobs`` workers that fill the
+#: cores), so the frames it decodes past a stop cost no wall time.
+PAUSE_AHEAD_FRAMES = 24
 #: First bytes of each container (FFmpeg would happily read a PNG renamed to .avi).
 _SIGNATURES = {
     ".avi": ("RIFF....AVI ", lambda head: head[:4] == b"RIFF" and head[8:12] == b"AVI "),
@@ -182,7 +190,9 @@ class VideoSource(FrameSource):
                 path, "no frame could be decoded (unreadable codec or corrupt file)"
             )
         self._decoded_like = (first.shape, first.dtype)  # what cap.read() fills
-        self._ahead_most = min(max(READ_AHEAD_BYTES // first.nbytes, 1), AHEAD_FRAMES)  # frames decoded ahead at most
+        in_bytes = max(READ_AHEAD_BYTES // first.nbytes, 1)
+        self._ahead_most = min(in_bytes, AHEAD_FRAMES)  # frames decoded ahead at most, working
+        self._pause_most = min(in_bytes, PAUSE_AHEAD_FRAMES)  # ... and after a prefetch hint
         first = _grey(first)
         self._shape = (int(first.shape[0]), int(first.shape[1]))
         self._dtype = first.dtype
@@ -272,7 +282,7 @@ class VideoSource(FrameSource):
                 self._stop_ahead()
             elif self._cap is not None and self._next <= start <= self._next + self._queued():
                 self._last_read = start - 1
-                self._queue_ahead()
+                self._queue_ahead(self._pause_most)
 
     def _after_fork(self, *, reopen: bool = True) -> None:
         """In a forked child: a capture of its own (unless ``reopen`` is False: closing). The
@@ -296,11 +306,11 @@ class VideoSource(FrameSource):
         """Frames asked of the decode-ahead thread and not yet taken."""
         return self._ahead.pending if self._ahead is not None else 0
 
-    def _queue_ahead(self) -> None:
-        """Ask for the frames after the last one asked for, up to ``AHEAD_FRAMES`` ahead of the
-        decoder's position (at most ``READ_AHEAD_BYTES``; nothing while the position is
-        unknown, with decoding ahead switched off, or on one core: the thread would only take
-        turns with the consumer and cost it the hand-overs)."""
+    def _queue_ahead(self, most: int | None = None) -> None:
+        """Ask for the frames after the last one asked for, up to ``most`` (default
+        ``AHEAD_FRAMES``, at most ``READ_AHEAD_BYTES``) ahead of the decoder's position (nothing
+        while the position is unknown, with decoding ahead switched off, or on one core: the
+        thread would only take turns with the consumer and cost it the hand-overs)."""
         if self._next < 0 or not _DECODE_AHEAD or not _second_core():
             return
         if self._ahead is None:
@@ -311,7 +321,8 @@ class VideoSource(FrameSource):
             self._end_ahead = weakref.finalize(self, self._ahead.shutdown)
         shape, dtype = self._decoded_like
         queued = self._next + self._ahead.pending
-        for _ in range(min(self._ahead_most - self._ahead.pending, self._n_frames - queued)):
+        most = self._ahead_most if most is None else most
+        for _ in range(min(most - self._ahead.pending, self._n_frames - queued)):
             self._ahead.ask(np.empty(shape, dtype))
 
     def _take_ahead(self) -> None:
