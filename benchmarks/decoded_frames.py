@@ -12,7 +12,9 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
-from typing import Any
+
+import reader_common  # noqa: F401 (puts tests/test_tracking, the home of io_files, on the path)
+from io_files import CountingCapture
 
 import tracking.io._opencv as opencv_reader
 from restitution.batch.runner import ProcessSettings
@@ -20,25 +22,6 @@ from tracking.io import open_recording
 from tracking.track import track_recording
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-class CountingCapture:
-    """A cv2.VideoCapture that counts the frames it decodes."""
-
-    def __init__(self, capture: Any) -> None:
-        self._capture = capture
-        self.decoded = 0
-
-    def read(self, *args: Any) -> Any:
-        self.decoded += 1
-        return self._capture.read(*args)
-
-    def grab(self) -> Any:
-        self.decoded += 1
-        return self._capture.grab()
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._capture, name)
 
 
 def main() -> None:

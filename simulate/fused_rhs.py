@@ -7,7 +7,7 @@ the same sums in one function with the constants bound (0.5-1.5 µs). They are t
 formulas, rearranged for floats; ``tests/test_simulate/test_sim_fused.py`` checks that they
 agree with the sum of the per-force functions to rounding on every segment.
 
-Where the compiled part was built (:data:`simulate.stepper.NATIVE`), each closure is handed
+Where the compiled part was built (:data:`simulate.NATIVE`), each closure is handed
 out as its compiled twin, ``simulate._dopri.Acceleration``, built from the same constants:
 the same operations in C, bit-identical results (``tests/test_simulate/test_sim_native.py``),
 evaluated by the compiled step loop without a Python call. The closures stay the reference and
@@ -21,7 +21,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from simulate.stepper import _dopri
+from simulate import _dopri
 
 if TYPE_CHECKING:
     from simulate.phases import ImpactSetup, SegmentSpec

@@ -12,7 +12,7 @@ starts the next one. Position events cost one comparison a step however many the
 (the window of the nearest levels around y); the others one call each.
 
 The step loop, the step, the dense coefficients and Newton's method for an event run
-compiled where simulate/_dopri.c was built (:data:`NATIVE`): the same floating-point
+compiled where simulate/_dopri.c was built (:data:`simulate.NATIVE`): the same floating-point
 operations in the same order, bit-identical results; the Python functions here
 (:data:`REFERENCE`) stay the reference and the fallback. With the compiled accelerations of
 :mod:`simulate.fused_rhs` a step then makes no Python call but the step bound's and the
@@ -28,10 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-try:  # the compiled step loop (setup.py builds it where a C compiler is found)
-    from simulate import _dopri
-except ImportError:
-    _dopri = None
+from simulate import NATIVE, _dopri  # the compiled step loop, where it was built
 
 # Dormand-Prince 5(4) tableau (as scipy.integrate.RK45)
 C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -294,7 +291,7 @@ def _step_loop(acc: Acceleration, step_bound: Callable[[float, float], float] | 
     (s, from the segment's start) or ``tries_left`` steps tried.
 
     The reference of its compiled twin ``simulate._dopri.step_loop`` (the same arguments,
-    operations and result, bit for bit; :data:`NATIVE` says which one runs). Accepted steps
+    operations and result, bit for bit; :data:`simulate.NATIVE` says which one runs). Accepted steps
     are appended to ``steps``; ``g_old`` holds the non-position events' values at the step
     start (``others``: (index in ``events``, g, direction)); ``levels``: the position events
     (index, y_level, direction) with their window (lo, hi) around y; ``a1``: acc(y, v);
@@ -765,13 +762,9 @@ def _first_event(events: Sequence[Event], g_old: list[float], y: float, v: float
 REFERENCE = {"_loop": _step_loop, "_dp_step": _dp_step,
              "_dense_coefficients": _dense_coefficients, "locate_level": locate_level,
              "_locate_newton": _locate_newton}
-#: Whether they run compiled. False where the extension was not built (no C compiler at
-#: install): the Python code then runs, the same results, about 2x slower per impact at rtol
-#: 1e-4 and 3-3.5x at 1e-9 (more steps per segment).
-NATIVE: bool = _dopri is not None
 #: the step loop :func:`integrate_segment` runs
 _loop = _step_loop
-if _dopri is not None:
+if NATIVE:
     _loop, _dp_step = _dopri.step_loop, _dopri.dp_step
     _dense_coefficients, locate_level = _dopri.dense_coefficients, _dopri.locate_level
     _locate_newton = _dopri.locate_newton

@@ -179,3 +179,23 @@ def write_json(path: Path, data: Any) -> Path:
     """A JSON sidecar / experiment.json."""
     path.write_text(json.dumps(data))
     return path
+
+
+class CountingCapture:
+    """A cv2.VideoCapture that counts the frames it decodes (``read`` and ``grab``): wrap
+    what ``tracking.io._opencv._capture`` returns with it."""
+
+    def __init__(self, capture) -> None:
+        self._capture = capture
+        self.decoded = 0
+
+    def read(self, *args):
+        self.decoded += 1
+        return self._capture.read(*args)
+
+    def grab(self):
+        self.decoded += 1
+        return self._capture.grab()
+
+    def __getattr__(self, name: str):
+        return getattr(self._capture, name)

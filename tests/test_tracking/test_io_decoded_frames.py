@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from io_files import make_frames, write_video
+from io_files import CountingCapture, make_frames, write_video
 
 import tracking.io._opencv as opencv_reader
 from tracking.io import open_frames, open_recording
@@ -20,32 +20,13 @@ from tracking.track import track_recording
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_videos" / "h200um_eta50mPas_v2.36" / "drop_000.avi"
 
 
-class _CountingCapture:
-    """A cv2.VideoCapture that counts the frames it decodes."""
-
-    def __init__(self, capture) -> None:
-        self._capture = capture
-        self.decoded = 0
-
-    def read(self, *args):
-        self.decoded += 1
-        return self._capture.read(*args)
-
-    def grab(self):
-        self.decoded += 1
-        return self._capture.grab()
-
-    def __getattr__(self, name: str):
-        return getattr(self._capture, name)
-
-
 @pytest.fixture
-def captures(monkeypatch) -> list[_CountingCapture]:
-    made: list[_CountingCapture] = []
+def captures(monkeypatch) -> list[CountingCapture]:
+    made: list[CountingCapture] = []
     original = opencv_reader._capture
 
-    def counting(path: Path) -> _CountingCapture:
-        made.append(_CountingCapture(original(path)))
+    def counting(path: Path) -> CountingCapture:
+        made.append(CountingCapture(original(path)))
         return made[-1]
 
     monkeypatch.setattr(opencv_reader, "_capture", counting)
@@ -71,7 +52,7 @@ def test_the_tracker_leaves_at_most_the_pause_fill_decoded_past_its_stop(capture
     PAUSE_AHEAD_FRAMES frames (none where there is no spare core)."""
     with open_recording(SAMPLE) as rec:
         opened = captures[0].decoded
-        track, meta = track_recording(rec)
+        _, meta = track_recording(rec)
         time.sleep(0.05)
     assert meta.n_decoded < len(rec.frames) / 2  # it did stop early
     assert meta.n_decoded <= captures[0].decoded - opened <= meta.n_decoded + PAUSE_AHEAD_FRAMES

@@ -193,6 +193,7 @@ class VideoSource(FrameSource):
         in_bytes = max(READ_AHEAD_BYTES // first.nbytes, 1)
         self._ahead_most = min(in_bytes, AHEAD_FRAMES)  # frames decoded ahead at most, working
         self._pause_most = min(in_bytes, PAUSE_AHEAD_FRAMES)  # ... and after a prefetch hint
+        self._spare_core = _second_core()  # once: _queue_ahead runs for every frame
         first = _grey(first)
         self._shape = (int(first.shape[0]), int(first.shape[1]))
         self._dtype = first.dtype
@@ -311,7 +312,7 @@ class VideoSource(FrameSource):
         ``AHEAD_FRAMES``, at most ``READ_AHEAD_BYTES``) ahead of the decoder's position (nothing
         while the position is unknown, with decoding ahead switched off, or on one core: the
         thread would only take turns with the consumer and cost it the hand-overs)."""
-        if self._next < 0 or not _DECODE_AHEAD or not _second_core():
+        if self._next < 0 or not _DECODE_AHEAD or not self._spare_core:
             return
         if self._ahead is None:
             self._ahead = _DecodeAhead(self._cap)
